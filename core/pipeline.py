@@ -191,8 +191,15 @@ def check_inputs(steps: list[Step], source: str | None = None) -> None:
 def check_wiring(steps: list[Step], registry: Registry, source: str | None = None) -> None:
     """Every artifact a step needs is provided by an earlier step."""
     available: set[str] = set()
+    planned: dict[str, Any] = {}
     problems = []
     for index, step in enumerate(steps):
+        reads = (*step.required_artifacts(), *step.optional_artifacts())
+        try:
+            step.check_planned({name: planned[name] for name in reads if name in planned})
+        except InputError as exc:
+            problems.append(f"  steps[{index}] ({step.name}): {exc.message}"
+                            + (f"\n    hint: {exc.hint}" if exc.hint else ""))
         for name in step.required_artifacts():
             if name not in available:
                 providers = [e.name for e in registry.all_entries("step")
@@ -207,6 +214,9 @@ def check_wiring(steps: list[Step], registry: Registry, source: str | None = Non
             problems.append(f"  steps[{index}] ({step.name}) declares artifacts with invalid "
                             f"names {bad}: names are letters, digits, _ . - (no folders)")
         available.update(provided)
+        for name in provided:
+            planned.pop(name, None)
+        planned.update(step.planned_artifacts())
     if problems:
         head = f"{source}: " if source else ""
         raise InputError(f"{head}the steps are not wired correctly\n" + "\n".join(problems))

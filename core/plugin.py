@@ -355,7 +355,7 @@ class Light(Plugin):
     def directions(self):
         """(k, 3) intensity-scaled directions of distant lights; InputError otherwise."""
         raise InputError(f"light model {self.name!r} has no constant direction per image",
-                         hint="use a method that handles per-pixel lighting")
+                         hint="use distant lights (directional)")
 
     def to_array(self):
         """Array form saved as ``lights.npy``."""
@@ -543,3 +543,13 @@ class Step(Plugin):
         parameters and file headers: a run is refused above the memory limit before
         anything is allocated."""
         return 0
+
+    def planned_artifacts(self) -> dict[str, Any]:
+        """What the parameters alone tell of some provided artifacts (the Light plugin
+        of ``lights``, ...): later steps check it in :meth:`check_planned`."""
+        return {}
+
+    def check_planned(self, planned: dict[str, Any]) -> None:
+        """Refuse (InputError), before anything runs, what earlier steps will provide
+        that this step cannot take; ``planned`` holds what they declared with
+        :meth:`planned_artifacts` of the artifacts this step reads."""

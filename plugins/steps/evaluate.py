@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from hjvision.plugin import Params, Step
+from hjvision.plugin import Light, Params, Step
 from hjvision.plugins.scenes.evaluation import (  # noqa: F401 - public names of this module
     aligned_depth_residual,
     angular_errors,
@@ -31,7 +31,7 @@ class Evaluate(Step):
     an estimate), ``depth.rmse``, ``depth.rmse_relative``, ``depth.missing_pixels``;
     for a perspective camera ``depth.mean_abs_error`` (after the median-ratio scale) and
     ``depth.mean_abs_error_relative``; with ``estimated_lights`` (uncalibrated methods)
-    and the true ``lights``, the ``lights.*`` errors and residual GBR of
+    and the true ``lights`` (distant ones), the ``lights.*`` errors and residual GBR of
     :func:`~hjvision.plugins.scenes.evaluation.light_errors`.
 
     References
@@ -65,7 +65,12 @@ class Evaluate(Step):
         if true is not None and estimated is not None:
             from hjvision.plugins.schemes.photometric_stereo import light_matrix
 
-            true = light_matrix(true)
+            if isinstance(true, Light) and not true.distant:
+                ctx.warn(f"evaluate: no light errors: the true lights ({true.name}) are "
+                         "not distant, the estimated ones are")
+                estimated = true = None
+            else:
+                true = light_matrix(true)
         result = evaluate_reconstruction(
             get("normals"), get("gt_normals"), get("depth"), get("gt_depth"),
             None if mask is None else np.asarray(mask, dtype=bool),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hjvision.plugin import Params, PhotometricStereoSolver, PluginSpec, Step, plugin_field
-from hjvision.plugins.schemes.photometric_stereo import photometric_stereo
+from hjvision.plugins.schemes.photometric_stereo import check_lights, photometric_stereo
 from hjvision.plugins.schemes.photometric_stereo.color import color_photometric_stereo
 
 # Diagnostics of the method that become run metrics (``photometric_stereo.<name>``).
@@ -21,7 +21,12 @@ class PhotometricStereo(Step):
     the method solves the channel mean for the normal, then the albedo is fitted per
     channel (``albedo`` is then (H, W, 3)). Metrics (when the method reports them):
     ``photometric_stereo.unsolved_pixels``, ``photometric_stereo.shadowed_measurements``,
-    ``photometric_stereo.nonfinite_measurements``.
+    ``photometric_stereo.nonfinite_measurements``. Uncalibrated methods also provide
+    ``estimated_lights`` (k, 3), the lights they explain the images with, scaled like
+    the albedo, which ``evaluate`` compares with the true ``lights``.
+
+    Calibrated methods read one direction per image: lights that are not distant
+    (``point``) are refused before the run starts; uncalibrated methods take them.
 
     References
     ----------
@@ -46,6 +51,18 @@ class PhotometricStereo(Step):
             description="Photometric-stereo solver (least_squares: Woodham's per-pixel "
                         "least squares with attached shadows left out).")
 
+    def _solver(self) -> PhotometricStereoSolver:
+        return self.create("scheme", self.params.method, base=PhotometricStereoSolver)
+
+    def provided_artifacts(self):
+        if self._solver().calibrated:
+            return self.provides
+        return (*self.provides, "estimated_lights")
+
+    def check_planned(self, planned):
+        if "lights" in planned:
+            check_lights(self._solver(), planned["lights"])
+
     def run(self, ctx):
         solver = ctx.registry.create("scheme", self.params.method, base=PhotometricStereoSolver)
         images = ctx.get("images")
@@ -54,7 +71,11 @@ class PhotometricStereo(Step):
         for key in METRICS:
             if key in result.diagnostics:
                 ctx.metric(key, result.diagnostics[key])
-        return {"normals": result.normals, "albedo": result.albedo}
+        outputs = {"normals": result.normals, "albedo": result.albedo}
+        if not solver.calibrated:
+            outputs["estimated_lights"] = np.asarray(result.diagnostics["lights"],
+                                                     dtype=np.float64)
+        return outputs
 
     def views(self):
         import rerun.blueprint as rrb

@@ -89,6 +89,9 @@ class SceneSynthetic(Step):
         lights = self.create("light", self.params.lights).count()
         return 8 * rows * cols * (3 * lights + 16)
 
+    def planned_artifacts(self):
+        return {"lights": self.create("light", self.params.lights)}
+
     def run(self, ctx):
         p = self.params
         scene = render_scene(

@@ -365,3 +365,30 @@ def test_f17_failed_converge_leaves_no_folder(tmp_path):
     assert not out.exists()
     cli("converge", config, "--sizes", "11,21", "-o", out, "--no-record", code=0)
     assert (out / "metrics.json").is_file()
+
+
+def _point_light_steps(method):
+    lights = {"use": "point", "positions": [[0.0, 0.0, 6.0], [3.0, 0.0, 6.0],
+                                            [0.0, 3.0, 6.0], [-3.0, -2.0, 6.0]]}
+    return [{"use": "scene.synthetic", "surface": "sphere", "shape": [24, 24],
+             "reflectance": {"use": "lambert", "albedo": 0.8}, "lights": lights},
+            {"use": "photometric_stereo", "method": method}, {"use": "evaluate"}]
+
+
+def test_f18_point_lights_refused_by_calibrated_photometric_stereo(tmp_path):
+    config = write_config(tmp_path / "c.yaml", _point_light_steps({"use": "least_squares"}))
+    for command in (("validate", config), ("run", config, "-o", tmp_path / "out")):
+        result = cli(*command, code=2)
+        assert "steps[1] (photometric_stereo)" in result.stderr
+        assert "'point'" in result.stderr and "distant" in result.stderr
+        # the fixes named exist: directional lights, a method that does not read the
+        # lights, the sfs step for one image under a point light
+        for fix in ("directional", "uncalibrated", "sfs"):
+            assert fix in result.stderr, result.stderr
+        assert "per-pixel lighting" not in result.stderr
+    assert not (tmp_path / "out").exists()
+    # uncalibrated photometric stereo never reads the lights: point lights pass
+    config = write_config(tmp_path / "u.yaml", _point_light_steps({"use": "uncalibrated"}))
+    cli("validate", config, code=0)
+    cli("run", config, "-o", tmp_path / "u", "--no-record", code=0)
+    assert (tmp_path / "u" / "normals.npy").is_file()

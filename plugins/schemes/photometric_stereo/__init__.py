@@ -53,6 +53,31 @@ def light_matrix(lights) -> np.ndarray:
                          ) from None
 
 
+def check_lights(solver: PhotometricStereoSolver, lights) -> None:
+    """Refuse lights without a constant direction per image (point lights) for a
+    calibrated method: it reads one direction per image. Uncalibrated methods do not
+    read the lights and take any."""
+    if solver.calibrated and isinstance(lights, Light) and not lights.distant:
+        raise InputError(
+            f"photometric-stereo method {solver.name!r} needs distant lights (one "
+            f"direction per image), but light model {lights.name!r} is not distant: its "
+            f"direction and irradiance change from pixel to pixel",
+            hint="give distant lights (lights: {use: directional, directions: [[x, y, z], "
+                 "...]}); or method: {use: uncalibrated}, which does not read the lights "
+                 "(it estimates distant ones); or, for one image under a point light, the "
+                 "sfs step")
+
+
+def solver_lights(solver: PhotometricStereoSolver, lights) -> np.ndarray:
+    """The (k, 3) light matrix ``solver.solve`` takes: the directions for a calibrated
+    method (see :func:`check_lights`); for an uncalibrated one, NaN rows when the lights
+    have no constant direction (it reads only their number)."""
+    check_lights(solver, lights)
+    if isinstance(lights, Light) and not lights.distant:
+        return np.full((lights.count(), 3), np.nan)
+    return light_matrix(lights)
+
+
 def photometric_stereo(images, lights, mask=None, *, method="least_squares", registry=None,
                        **params) -> PhotometricStereoResult:
     """Normals and albedo of a Lambertian surface from images under known lights.
@@ -64,7 +89,8 @@ def photometric_stereo(images, lights, mask=None, *, method="least_squares", reg
         channels.
     lights : (k, 3) array_like or Light
         Directions from the surface toward each light, scaled by its intensity (x
-        right, y up, z toward the viewer), or a distant Light plugin.
+        right, y up, z toward the viewer), or a distant Light plugin (uncalibrated
+        methods take any Light: they read only the number of lights).
     mask : (H, W) array_like of bool, optional
         Pixels to solve (default: every pixel).
     method : str, dict or PhotometricStereoSolver, optional
@@ -85,7 +111,8 @@ def photometric_stereo(images, lights, mask=None, *, method="least_squares", reg
     ------
     InputError
         Fewer images than the method needs, a light matrix of the wrong shape or of
-        coplanar directions, a mask of another size or an empty one (with a hint).
+        coplanar directions, lights that are not distant for a calibrated method, a mask
+        of another size or an empty one (with a hint).
 
     References
     ----------
@@ -117,4 +144,4 @@ def photometric_stereo(images, lights, mask=None, *, method="least_squares", reg
             raise InputError(f"images must be (k, H, W) or (k, H, W, 3), got shape "
                              f"{images.shape}", hint="stack one image per light")
         mask = np.ones(images.shape[1:3], bool)
-    return solver.solve(images, light_matrix(lights), mask)
+    return solver.solve(images, solver_lights(solver, lights), mask)

@@ -67,9 +67,11 @@ def color_photometric_stereo(images, lights, mask=None, *, method="least_squares
     if images.ndim != 4 or images.shape[-1] != 3:
         raise InputError(f"colour images must be (k, H, W, 3), got shape {images.shape}",
                          hint="gray images go to hjvision.photometric_stereo")
-    matrix = light_matrix(lights)
-    result = photometric_stereo(images.mean(axis=-1), matrix, mask, method=method,
+    result = photometric_stereo(images.mean(axis=-1), lights, mask, method=method,
                                 registry=registry, **params)
+    # uncalibrated methods explain the images with the lights they estimate
+    matrix = (result.diagnostics["lights"] if "lights" in result.diagnostics
+              else light_matrix(lights))
     result.albedo = channel_albedo(images, matrix, result.normals)
     result.diagnostics["channels"] = 3
     return result
