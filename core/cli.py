@@ -253,11 +253,14 @@ def _run(config, args) -> int:
 
 
 def _print_summary(result) -> None:
-    from hjvision.progress import step_line
+    from hjvision.progress import interactive, step_line
 
     print(f"pipeline {result.config['name']!r} finished: {result.output}/")
-    for label, seconds in result.timings.items():
-        print("  " + step_line(label, seconds, result.recording.get(label, 0.0)))
+    # On a terminal each step's line was printed (to stderr) as the step ended: printed
+    # again here it would show twice on the screen. Into a file or a pipe it is here.
+    if not (interactive() and sys.stdout.isatty()):
+        for label, seconds in result.timings.items():
+            print("  " + step_line(label, seconds, result.recording.get(label, 0.0)))
     for name, value in result.metrics.items():
         if isinstance(value, float):
             print(f"  {name:44s} {value:.6g}")
