@@ -1,4 +1,5 @@
-"""What a run saves: which array artifacts, in which precision (the ``outputs:`` section).
+"""What a run saves: which array artifacts, in which precision (the ``outputs:`` section),
+and the files of a finished run beside them (:func:`write_run_files`).
 
 By default every array artifact is saved as ``<name>.npy`` except those a step read from
 input files (:attr:`hjvision.plugin.Step.from_files`: the images of a loaded data set are
@@ -9,13 +10,18 @@ precision. The choice never changes what is computed, only which files are writt
 
 from __future__ import annotations
 
+import hashlib
+import json
+import time
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from hjvision import __version__
 from hjvision import io as hio
-from hjvision.errors import InputError
+from hjvision.errors import InputError, InputWarning
 
 
 def check_outputs(options: dict[str, Any], steps, source: str | None = None) -> None:
@@ -99,3 +105,45 @@ def use_first(value: Any) -> Any:
     if isinstance(value, list):
         return [use_first(v) for v in value]
     return value
+
+
+def config_hash(resolved: dict[str, Any]) -> str:
+    canonical = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def write_run_files(folder: Path, resolved: dict[str, Any], artifacts: dict[str, Any],
+                    metrics: dict[str, Any], run_warnings: list[str], steps, timings,
+                    started) -> None:
+    """The arrays, previews, config.yaml and metrics.json of a finished run into
+    ``folder``; ``timings`` gets the previews' time (``run_warnings`` a line when
+    non-finite metrics are written as null)."""
+    saved, left_out = save_arrays(folder, resolved["outputs"], artifacts, steps)
+    previews: list[str] = []
+    if resolved["previews"]:
+        t0 = time.perf_counter()
+        from hjvision.previews import write_previews
+
+        previews = write_previews(folder, artifacts)
+        timings.previews = time.perf_counter() - t0
+    hio.save_yaml(folder / "config.yaml", resolved)
+    metrics, replaced = hio.finite_json(metrics)
+    if replaced:
+        message = (f"metrics.json: non-finite values written as null: "
+                   f"{', '.join(replaced[:10])}{' ...' if len(replaced) > 10 else ''}")
+        warnings.warn(message, InputWarning, stacklevel=2)
+        run_warnings.append(message)
+    hio.save_json(folder / "metrics.json", {
+        "pipeline": resolved["name"],
+        "config_hash": config_hash(resolved),
+        "hjvision_version": __version__,
+        "started": started.isoformat(),
+        "metrics": metrics,
+        "timings_s": timings.steps,
+        "recording_s": timings.recording,
+        "previews_s": timings.previews,
+        "warnings": run_warnings,
+        "artifacts": saved,
+        "not_saved": left_out,
+        "previews": previews,
+    })

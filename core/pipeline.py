@@ -14,8 +14,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime as _dt
-import hashlib
-import json
 import re
 import shutil
 import time
@@ -25,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from hjvision import __version__, outputs, rundir
-from hjvision import io as hio
+from hjvision import outputs, rundir
 from hjvision.config import apply_overrides, load_config_file, validate_config
 from hjvision.errors import (
     ConvergenceWarning,
@@ -34,7 +31,6 @@ from hjvision.errors import (
     InputError,
     InputWarning,
     PluginError,
-    ViewerWarning,
 )
 from hjvision.memory import (  # noqa: F401 - public here too
     check_memory,
@@ -42,9 +38,15 @@ from hjvision.memory import (  # noqa: F401 - public here too
     format_size,
     parse_size,
 )
+from hjvision.outputs import config_hash  # noqa: F401 - public here (batch, converge)
 from hjvision.plugin import Step
 from hjvision.progress import RunProgress, interactive, step_line  # noqa: F401 - public here
-from hjvision.recording import NullRecording, close_recording, open_recording, step_views
+from hjvision.recording import (
+    NullRecording,
+    close_run_recording,
+    log_config,
+    open_run_recording,
+)
 from hjvision.registry import Registry, get_registry
 
 
@@ -275,8 +277,8 @@ def _execute(prepared: Prepared, registry: Registry, staging: Path | None, *, re
     resolved = prepared.config
     rrd = staging / "run.rrd" if (record and staging is not None) else None
     viewer_warnings: list[str] = []
-    rec = _open_recording(rrd, spawn, connect, prepared.steps, viewer_warnings,
-                          resolved["outputs"]["recording"])
+    rec = open_run_recording(rrd, spawn, connect, prepared.steps, viewer_warnings,
+                             resolved["outputs"]["recording"])
     ctx = RunContext(registry, rec, staging, resolved["seed"],
                      interactive() if show_progress is None else show_progress)
     ctx.warnings.extend(viewer_warnings)
@@ -284,17 +286,18 @@ def _execute(prepared: Prepared, registry: Registry, staging: Path | None, *, re
     started = _dt.datetime.now(_dt.UTC)
     try:
         with ctx.display:
-            _log_config(rec, resolved)
+            log_config(rec, resolved)
             for index, step in enumerate(prepared.steps):
                 _run_one(ctx, index, step, timings)
             ctx.step_index = ctx.step_name = None
             if staging is not None:
                 with ctx.display.step("writing the output folder"):
                     t0 = time.perf_counter()
-                    _write_outputs(staging, ctx, resolved, prepared.steps, timings, started)
+                    outputs.write_run_files(staging, resolved, ctx.artifacts, ctx.metrics,
+                                            ctx.warnings, prepared.steps, timings, started)
                     timings.writing = time.perf_counter() - t0
     finally:
-        _close_recording(rec, ctx.warnings)
+        close_run_recording(rec, ctx.warnings)
     return RunResult(None, ctx.artifacts, ctx.metrics, resolved, ctx.warnings,
                      timings.steps, timings.recording)
 
@@ -361,44 +364,6 @@ def _plugin_errors(registry: Registry, index: int, step: Step):
                           f"{type(exc).__name__}: {exc}") from exc
 
 
-def _log_config(rec, resolved: dict) -> None:
-    if not rec.enabled:
-        return
-    import rerun as rr
-    import yaml
-
-    rec.log("/config", rr.TextDocument(yaml.safe_dump(resolved, sort_keys=False),
-                                       media_type="text/plain"), static=True)
-
-
-def _open_recording(rrd: Path | None, spawn: bool, connect: str | None, steps,
-                    problems: list[str], limits: dict):
-    """The run's recording; a viewer that cannot be reached is a warning, never an error
-    (the run still writes run.rrd)."""
-    if rrd is None and not spawn and connect is None:
-        return open_recording(None)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ViewerWarning)
-        rec = open_recording(rrd, spawn=spawn, connect=connect, views=step_views(steps),
-                             every=limits["every"], max_image_size=limits["max_image_size"])
-    _replay(caught, problems)
-    return rec
-
-
-def _close_recording(rec, problems: list[str]) -> None:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ViewerWarning)
-        close_recording(rec)
-    _replay(caught, problems)
-
-
-def _replay(caught, problems: list[str]) -> None:
-    for w in caught:
-        if issubclass(w.category, ViewerWarning):
-            problems.append(str(w.message))
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-
-
 _ARTIFACT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 
 
@@ -408,44 +373,3 @@ def _valid_artifact_name(name: Any) -> bool:
 
 def input_paths(steps: list[Step]) -> list[Path]:
     return [Path(p).expanduser() for step in steps for p in step.input_paths()]
-
-
-# ------------------------------------------------------------------ files
-
-
-def config_hash(resolved: dict[str, Any]) -> str:
-    canonical = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode()).hexdigest()
-
-
-def _write_outputs(folder: Path, ctx: RunContext, resolved: dict, steps: list[Step],
-                   timings: Timings, started) -> None:
-    saved, left_out = outputs.save_arrays(folder, resolved["outputs"], ctx.artifacts, steps)
-    previews: list[str] = []
-    if resolved["previews"]:
-        t0 = time.perf_counter()
-        from hjvision.previews import write_previews
-
-        previews = write_previews(folder, ctx.artifacts)
-        timings.previews = time.perf_counter() - t0
-    hio.save_yaml(folder / "config.yaml", resolved)
-    metrics, replaced = hio.finite_json(ctx.metrics)
-    if replaced:
-        message = (f"metrics.json: non-finite values written as null: "
-                   f"{', '.join(replaced[:10])}{' ...' if len(replaced) > 10 else ''}")
-        warnings.warn(message, InputWarning, stacklevel=2)
-        ctx.warnings.append(message)
-    hio.save_json(folder / "metrics.json", {
-        "pipeline": resolved["name"],
-        "config_hash": config_hash(resolved),
-        "hjvision_version": __version__,
-        "started": started.isoformat(),
-        "metrics": metrics,
-        "timings_s": timings.steps,
-        "recording_s": timings.recording,
-        "previews_s": timings.previews,
-        "warnings": ctx.warnings,
-        "artifacts": saved,
-        "not_saved": left_out,
-        "previews": previews,
-    })

@@ -19,9 +19,12 @@ import copy
 import math
 import time
 import uuid
+import warnings
 from pathlib import Path
 
 import numpy as np
+
+from hjvision.errors import ViewerWarning
 
 APPLICATION_ID = "hjvision"
 
@@ -212,11 +215,52 @@ def close_recording(rec) -> None:
             rec.disconnect()
 
 
+# ------------------------------------------------------------------ a run's recording
+
+
+def log_config(rec, resolved: dict) -> None:
+    """The resolved config as a static text document at ``/config``."""
+    if not rec.enabled:
+        return
+    import rerun as rr
+    import yaml
+
+    rec.log("/config", rr.TextDocument(yaml.safe_dump(resolved, sort_keys=False),
+                                       media_type="text/plain"), static=True)
+
+
+def open_run_recording(rrd: Path | None, spawn: bool, connect: str | None, steps,
+                    problems: list[str], limits: dict):
+    """The run's recording; a viewer that cannot be reached is a warning, never an error
+    (the run still writes run.rrd)."""
+    if rrd is None and not spawn and connect is None:
+        return open_recording(None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ViewerWarning)
+        rec = open_recording(rrd, spawn=spawn, connect=connect, views=step_views(steps),
+                             every=limits["every"], max_image_size=limits["max_image_size"])
+    _replay_viewer_warnings(caught, problems)
+    return rec
+
+
+def close_run_recording(rec, problems: list[str]) -> None:
+    """:func:`close_recording`, the viewer warnings also appended to ``problems``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ViewerWarning)
+        close_recording(rec)
+    _replay_viewer_warnings(caught, problems)
+
+
+def _replay_viewer_warnings(caught, problems: list[str]) -> None:
+    # re-issued so the caller's filters see them; the viewer ones also go to the run's
+    # warnings in metrics.json
+    for w in caught:
+        if issubclass(w.category, ViewerWarning):
+            problems.append(str(w.message))
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def _viewer_warning(message: str) -> None:
-    import warnings
-
-    from hjvision.errors import ViewerWarning
-
     warnings.warn(message + " (the run goes on; run.rrd is written when recording)",
                   ViewerWarning, stacklevel=3)
 
