@@ -11,9 +11,17 @@
    pixel, solved by the smallest right singular vector. P3 follows as ``c1 x c2`` and
    P1, P2 up to multiples of P3: what is left is the generalized bas-relief group
    (Belhumeur et al. 1999), ``b -> (b1 + a b3, b2 + c b3, g b3)``.
-3. The GBR parameters (a, c, g) are chosen by minimising the entropy of the albedo
-   distribution (Alldrin et al. 2007) or its squared coefficient of variation (uniform
-   albedo), by Nelder-Mead from the identity.
+3. The GBR parameters (a, c, g), g > 0, minimise an albedo prior (module ``_gbr``):
+   its squared coefficient of variation (uniform albedo), its entropy (few albedo
+   values; Alldrin et al. 2007) or its total variation (piecewise-constant albedo;
+   after Queau et al. 2015), by a coarse grid and Nelder-Mead refinements.
+4. What no image can decide: the convex/concave flip ``(b1, b2, b3) -> (-b1, -b2, b3)``
+   (the GBR with g = -1, up to sign). It maps the surface u to -u and the lights
+   (s1, s2, s3) to (-s1, -s2, s3) with the same images and albedo; integrability, the
+   SVD and the priors are blind to it, so before it was chosen explicitly the result
+   depended on the SVD's signs (peaks came out inverted: 41 degrees of error). It is
+   chosen by ``orientation``: the surface rising toward the mask's centroid on average
+   (default), the reverse, or the lights closest to approximate given ones.
 
 The estimated lights are ``S = pinv(B) I``; the result's diagnostics hold them (scaled
 like the albedo), the GBR parameters found and the integrability residual.
@@ -25,18 +33,21 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field
-from scipy import optimize
 
 from hjvision.errors import InputError
 from hjvision.plugin import Params, PhotometricStereoSolver
-from hjvision.plugins.schemes.photometric_stereo import PhotometricStereoResult
+from hjvision.plugins.schemes.photometric_stereo import PhotometricStereoResult, _gbr
 from hjvision.plugins.schemes.photometric_stereo._batch import measurements, result
 from hjvision.plugins.schemes.photometric_stereo.low_rank import thin_svd
 
 
 def _derivatives(values, mask):
     """Central differences d/dx (columns) and d/dy (y up) of (n, 3) values on the mask,
-    at the pixels whose four neighbours are in the mask."""
+    at the pixels whose four neighbours are in the mask.
+
+    (Fourth-order differences halve the noise-free error on peaks, 0.137 -> 0.041
+    degrees, but raise it on the noisy sphere, 0.48 -> 0.69: fewer pixels, more noise.)
+    """
     ny, nx = mask.shape
     grid = np.zeros((ny, nx, values.shape[1]))
     grid[mask] = values
@@ -81,22 +92,7 @@ def integrability_transform(b0, mask):
 
 
 def gbr(b, a, c, g):
-    return np.stack([b[:, 0] + a * b[:, 2], b[:, 1] + c * b[:, 2], g * b[:, 2]], axis=1)
-
-
-def _entropy(rho, bins):
-    """Entropy of a soft histogram of rho / mean(rho) on [0, 3] (Gaussian bins of one bin
-    width), smooth in the GBR parameters so that a simplex search can follow it."""
-    r = rho / np.mean(rho)
-    centres = (np.arange(bins) + 0.5) * (3.0 / bins)
-    width = 3.0 / bins
-    p = np.exp(-0.5 * ((r[:, None] - centres[None]) / width) ** 2).sum(axis=0)
-    p = p[p > 0] / p.sum()
-    return float(-np.sum(p * np.log(p)))
-
-
-def _variation(rho):
-    return float(np.var(rho) / np.mean(rho) ** 2)
+    return _gbr.apply(b, a, c, g)
 
 
 class Uncalibrated(PhotometricStereoSolver):
@@ -117,6 +113,9 @@ class Uncalibrated(PhotometricStereoSolver):
     .. [4] N. G. Alldrin, S. P. Mallick, D. J. Kriegman, "Resolving the generalized
        bas-relief ambiguity by entropy minimization", IEEE Conference on Computer Vision
        and Pattern Recognition (2007).
+    .. [5] Y. Queau, F. Lauze, J.-D. Durou, "Solving uncalibrated photometric stereo
+       using total variation", Journal of Mathematical Imaging and Vision 52 (2015)
+       87-107. doi:10.1007/s10851-014-0512-5
     """
 
     name = "uncalibrated"
@@ -132,26 +131,47 @@ class Uncalibrated(PhotometricStereoSolver):
         "N. G. Alldrin, S. P. Mallick, D. J. Kriegman, \"Resolving the generalized "
         "bas-relief ambiguity by entropy minimization\", IEEE Conference on Computer "
         "Vision and Pattern Recognition (2007).",
+        "Y. Queau, F. Lauze, J.-D. Durou, \"Solving uncalibrated photometric stereo using "
+        "total variation\", Journal of Mathematical Imaging and Vision 52 (2015) 87-107. "
+        "doi:10.1007/s10851-014-0512-5",
     )
     min_images = 4
     calibrated = False
 
     class Params(Params):
-        prior: Literal["entropy", "variance"] = Field(
-            "variance", description="variance: the albedo is uniform; entropy: the albedo "
-            "takes few values (Alldrin et al.; its simplex search is not reliable yet).")
-        bins: int = Field(64, ge=4, le=4096, description="Histogram bins of the albedo "
-                          "entropy (albedo / its mean on [0, 3]).")
+        prior: Literal["variance", "entropy", "tv"] = Field(
+            "variance", description="How the GBR is resolved: variance, the albedo is "
+            "uniform; entropy, the albedo takes few values (Alldrin et al.); tv, the "
+            "albedo is piecewise constant (minimal total variation, after Queau et al.).")
+        bins: int = Field(256, ge=16, le=4096, description="Histogram bins of the albedo "
+                          "entropy (albedo / its mean on [0, 3]; a quarter of them on "
+                          "the coarse grid).")
+        orientation: Literal["convex", "concave", "lights"] = Field(
+            "convex", description="The convex/concave flip, which the images cannot "
+            "decide: convex, the surface rises toward the mask's centroid on average; "
+            "concave, the reverse; lights, the flip whose estimated lights agree best "
+            "with the given ones (approximate directions suffice).")
 
     def solve(self, images, lights, mask) -> PhotometricStereoResult:
         """Normals, albedo (up to one global scale) and ``diagnostics``: ``lights``
-        (k, 3) estimated, ``gbr`` (a, c, g), ``integrability_residual``."""
+        (k, 3) estimated, ``gbr`` (a, c, g) with the pseudo-normals ``+-G(a, c, g) B1``
+        of the integrable ``B1`` (g < 0 when flipped), ``integrability_residual``,
+        ``prior_value`` and ``flipped`` (the convex/concave choice was the reverse of
+        the integrability step's)."""
         from hjvision.plugins.schemes.photometric_stereo.low_rank import _check
 
         k = np.shape(images)[0] if np.ndim(images) >= 3 else 0
         # The lights are unknown here: any non-coplanar stand-in passes the shared checks.
         images, _, mask = _check(self, images, np.eye(max(k, 1), 3) + np.eye(max(k, 1), 3, -3),
                                  mask)
+        hint = None
+        if self.params.orientation == "lights":
+            hint = np.asarray(lights, dtype=np.float64)
+            if hint.shape != (k, 3) or not np.all(np.isfinite(hint)):
+                raise InputError(f"uncalibrated with orientation 'lights' needs one finite "
+                                 f"(x, y, z) light per image ({k}), got shape {hint.shape}",
+                                 hint="give approximate light directions, or use "
+                                      "orientation 'convex' or 'concave'")
         d = np.where(np.isfinite(measurements(images, mask)),
                      measurements(images, mask), 0.0)
         u, s, vt = thin_svd(d)
@@ -160,25 +180,27 @@ class Uncalibrated(PhotometricStereoSolver):
         b1 = b0 @ p
         if np.median(b1[:, 2]) < 0:
             b1 = -b1
-
-        def cost(x):
-            b = gbr(b1, x[0], x[1], np.exp(x[2]))
-            rho = np.linalg.norm(b, axis=1)
-            if self.params.prior == "variance":
-                return _variation(rho)
-            return _entropy(rho, self.params.bins)
-
-        # A wide first simplex: the priors are flat at the scale of the default one.
-        simplex = np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0, 0.3, 0.0],
-                            [0.0, 0.0, 0.3]])
-        best = optimize.minimize(cost, np.zeros(3), method="Nelder-Mead",
-                                 options={"xatol": 1e-7, "fatol": 1e-14, "maxiter": 4000,
-                                          "initial_simplex": simplex})
-        a, c, g = float(best.x[0]), float(best.x[1]), float(np.exp(best.x[2]))
+        pairs = _gbr.neighbour_pairs(mask) if self.params.prior == "tv" else None
+        prior = _gbr.Prior(self.params.prior, self.params.bins, pairs)
+        # The grid's entropy on a coarser histogram: smoother, 16x cheaper per candidate.
+        coarse = (_gbr.Prior("entropy", max(self.params.bins // 4, 4))
+                  if self.params.prior == "entropy" else None)
+        (a, c, g), value = _gbr.resolve(b1, prior, coarse)
         b = gbr(b1, a, c, g)
-        if np.median(b[:, 2]) < 0:
-            b = -b
+        sign = 1.0 if np.median(b[:, 2]) >= 0 else -1.0
+        b = sign * b
+        if hint is None:
+            concave = _gbr.orientation_statistic(b, mask) > 0
+            flip = concave if self.params.orientation == "convex" else not concave
+        else:
+            est = np.linalg.lstsq(b, d, rcond=None)[0].T
+            flip = np.sum(est[:, :2] * hint[:, :2]) < 0
+        if flip:
+            # (b1, b2, b3) -> (-b1, -b2, b3) = -G(0, 0, -1) b: every albedo unchanged.
+            b = b * np.array([-1.0, -1.0, 1.0])
+            g = -g
         est_lights = np.linalg.lstsq(b, d, rcond=None)[0].T
         return result(b, mask, np.zeros_like(d, dtype=bool), d.shape[1],
                       {"lights": est_lights, "gbr": (a, c, g),
-                       "integrability_residual": residual})
+                       "integrability_residual": residual, "prior_value": value,
+                       "flipped": bool(flip)})
