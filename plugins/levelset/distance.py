@@ -40,8 +40,19 @@ def load_mask_file(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     if not path.exists():
         raise InputError(f"initial front mask file {str(path)!r} does not exist",
                          hint="check the path (relative paths start at the current folder)")
+    if not path.is_file():
+        raise InputError(f"initial front mask {str(path)!r} is not a file",
+                         hint="give a .npy array or a PNG/TIFF image file")
     if path.suffix.lower() == ".npy":
-        data = np.load(path, allow_pickle=False)
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"initial front mask file {str(path)!r} cannot be read: {exc}",
+                             hint="save a bool or numeric array with numpy.save (no pickled "
+                                  "objects)") from None
+        if not (np.issubdtype(data.dtype, np.number) or data.dtype == bool):
+            raise InputError(f"initial front mask {str(path)!r} holds {data.dtype} values",
+                             hint="save a bool or numeric array with numpy.save")
     else:
         import cv2
 

@@ -126,6 +126,9 @@ class Segment(Step):
         png: bool = Field(True, description="Write segmentation.png (255 inside) into the "
                                             "run folder.")
 
+    def input_paths(self) -> tuple[str, ...]:
+        return () if self.params.front_mask is None else (self.params.front_mask,)
+
     def validate(self):
         p = self.params
         if p.front is not None and p.front_mask is not None:

@@ -392,3 +392,38 @@ def test_f18_point_lights_refused_by_calibrated_photometric_stereo(tmp_path):
     cli("validate", config, code=0)
     cli("run", config, "-o", tmp_path / "u", "--no-record", code=0)
     assert (tmp_path / "u" / "normals.npy").is_file()
+
+
+class _Opens:
+    """Unpickling it creates a file: the proof that a pickle was loaded."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_f12_front_mask_files_exit_2(tmp_path):
+    masks = tmp_path / "masks"
+    masks.mkdir()
+    (masks / "garbage.npy").write_bytes(b"\x93NUMPY\x07\x00 not an array" * 4)
+    (masks / "garbage.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))
+    marker = tmp_path / "unpickled"
+    np.save(masks / "pickled.npy", np.array([_Opens(marker)], dtype=object),
+            allow_pickle=True)
+    (masks / "folder.npy").mkdir()
+    fixes = {"garbage.npy": "numpy.save", "garbage.png": "PNG", "pickled.npy": "pickle",
+             "folder.npy": "not a file", "missing.npy": "check the path"}
+    for name, fix in fixes.items():
+        steps = [{"use": "scene.shapes", "shape": [16, 16]},
+                 {"use": "segment", "front_mask": str(masks / name), "max_iterations": 3}]
+        config = write_config(tmp_path / "c.yaml", steps)
+        out = tmp_path / "out"
+        result = cli("run", config, "-o", out, "--no-record", code=2)
+        assert str(masks / name) in result.stderr and "hint:" in result.stderr, name
+        assert fix in result.stderr, (name, result.stderr)
+        assert not out.exists() and hidden_leftovers(tmp_path) == [], name
+    assert not marker.exists()  # never unpickled
+    # validate already sees the missing file
+    assert str(masks / "missing.npy") in cli("validate", config, code=2).stderr
