@@ -1,18 +1,28 @@
-"""uncalibrated: Lambertian scenes of uniform albedo within 2x the calibrated least-squares
-error, the integrability residual, estimated lights, fewer than 4 images refused."""
+"""uncalibrated: Lambertian scenes within 2x the calibrated least-squares error for every
+GBR prior where its assumption holds, the residual GBR against the true lights, the
+convex/concave flip, piecewise-constant albedo, bad input.
+
+Scenes: 64 x 64, 8 lights 30 degrees off the axis, the pixels lit by every light. At
+noise 0 least squares is exact, so "2x" means nothing there: the bounds are absolute
+(the central differences of the integrability step leave 0.14 degrees on peaks).
+"""
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import numpy as np
 import pytest
+import yaml
 
 import hjvision
 from hjvision.errors import InputError
 from hjvision.plugins.lights.directional import Directional
 from hjvision.plugins.reflectance.lambert import Lambert
+from hjvision.plugins.scenes.evaluation import light_errors
 from hjvision.plugins.scenes.render import render_scene
+from hjvision.testing import run_cli
 
 
 def ring(k=8, slant=30.0):
@@ -33,6 +43,43 @@ def scene(surface, noise):
         sc = render_scene(surface, (64, 64), Lambert(albedo=0.8),
                           lights=Directional(directions=lights.tolist()), noise=noise, seed=2)
     return sc, lights, sc.mask & (sc.images.min(0) > 0.01)  # every light reaches the pixel
+
+
+def albedo_map():
+    """Three regions: 0.8, a stripe of 0.45 on the right, a disc of 0.6."""
+    yy, xx = np.mgrid[0:64, 0:64]
+    albedo = np.full((64, 64), 0.8)
+    albedo[:, 40:] = 0.45
+    albedo[(xx - 22) ** 2 + (yy - 40) ** 2 < 12**2] = 0.6
+    return albedo
+
+
+@functools.cache
+def case(surface, noise, piecewise=False):
+    """Images, lights, mask, true normals and the least-squares error of one scene."""
+    if piecewise:
+        lights = ring()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sc = render_scene(surface, (64, 64), Lambert(albedo=1.0),
+                              lights=Directional(directions=lights.tolist()), seed=2)
+        images = sc.images * albedo_map()
+        images = images + noise * np.random.default_rng(3).standard_normal(images.shape) * sc.mask
+        mask = sc.mask & (sc.images.min(0) > 0.01)
+    else:
+        sc, lights, mask = scene(surface, noise)
+        images = sc.images
+    calibrated = mean_angle(hjvision.photometric_stereo(images, lights, mask).normals,
+                            sc.normals, mask)
+    return images, lights, mask, sc.normals, calibrated
+
+
+@functools.cache
+def solved(surface, noise, prior, piecewise=False, **params):
+    images, lights, mask, normals, calibrated = case(surface, noise, piecewise)
+    out = hjvision.photometric_stereo(images, lights, mask, method="uncalibrated",
+                                      prior=prior, **params)
+    return out, mean_angle(out.normals, normals, mask), calibrated
 
 
 @pytest.mark.parametrize("surface", ["bumps", "sphere"])
@@ -59,6 +106,108 @@ def test_within_twice_the_calibrated_error_at_noise_0_005(surface):
     assert len(out.diagnostics["gbr"]) == 3
 
 
+# Measured (degrees, noise 0 / 0.005; least squares 0 / 0.42, 0.41, 0.43):
+# variance bumps 0.021 / 0.427, sphere 0.000 / 0.484, peaks 0.137 / 0.493;
+# entropy 0.114 / 0.428, 0.057 / 0.485, 0.082 / 0.498; tv 0.022 / 0.469, 0.000 / 0.789,
+# 0.133 / 0.566.
+NOISE_FREE = {"variance": 0.16, "entropy": 0.15, "tv": 0.16}
+
+
+@pytest.mark.parametrize("prior", ["variance", "entropy", "tv"])
+@pytest.mark.parametrize("surface", ["bumps", "sphere", "peaks"])
+def test_uniform_albedo_every_prior_within_twice_least_squares(surface, prior):
+    _, error, _ = solved(surface, 0.0, prior)
+    assert error < NOISE_FREE[prior]
+    _, error, calibrated = solved(surface, 0.005, prior)
+    assert 0.3 < calibrated < 0.5
+    assert error < 2.0 * calibrated
+
+
+@pytest.mark.parametrize("prior", ["variance", "entropy", "tv"])
+@pytest.mark.parametrize("surface", ["bumps", "sphere", "peaks"])
+@pytest.mark.parametrize("noise", [0.0, 0.005])
+def test_residual_gbr_against_the_true_lights(surface, prior, noise):
+    out, _, _ = solved(surface, noise, prior)
+    m = light_errors(out.diagnostics["lights"], case(surface, noise)[1])
+    assert abs(m["lights.gbr_mu"]) < 0.015 and abs(m["lights.gbr_nu"]) < 0.015
+    assert abs(m["lights.gbr_lambda"] - 1.0) < 0.02
+    assert m["lights.gbr_misfit"] < (5e-3 if noise == 0 else 2e-2)
+    assert m["lights.mean_angular_error_deg"] < 1.0
+
+
+def test_peaks_convex_concave_flip():
+    """The images of u under lights (s1, s2, s3) are those of -u under (-s1, -s2, s3):
+    the flip is chosen by ``orientation``. peaks (heights -0.2..0.24) rises toward its
+    centre on average (its mean height is 0.011 above the boundary's), so ``convex``
+    is right; before the flip was chosen it came out inverted (41 degrees)."""
+    images, lights, mask, normals, _ = case("peaks", 0.0)
+    convex, error, _ = solved("peaks", 0.0, "variance")
+    concave = hjvision.photometric_stereo(images, lights, mask, method="uncalibrated",
+                                          orientation="concave")
+    flip = np.array([-1.0, -1.0, 1.0])
+    assert np.allclose(concave.normals[mask], convex.normals[mask] * flip, atol=1e-12)
+    assert np.allclose(concave.diagnostics["lights"], convex.diagnostics["lights"] * flip,
+                       atol=1e-12)
+    assert convex.diagnostics["flipped"] != concave.diagnostics["flipped"]
+    assert error < 0.16 and mean_angle(concave.normals, normals, mask) > 30.0
+    # Approximate lights (10 degrees off, say) decide the flip too.
+    rough = lights + 0.15 * np.random.default_rng(0).standard_normal(lights.shape)
+    hinted = hjvision.photometric_stereo(images, rough, mask, method="uncalibrated",
+                                         orientation="lights")
+    assert np.allclose(hinted.normals[mask], convex.normals[mask], atol=1e-12)
+    hinted = hjvision.photometric_stereo(images, rough * flip, mask, method="uncalibrated",
+                                         orientation="lights")
+    assert np.allclose(hinted.normals[mask], concave.normals[mask], atol=1e-12)
+
+
+# Three albedo regions (0.8, 0.6, 0.45), measured (degrees, noise 0 / 0.005):
+# bumps: least squares 0 / 0.568, variance 8.88 / 8.72, entropy 0.164 / 0.606,
+# tv 0.152 / 0.707; peaks: 0 / 0.574, 4.41 / 4.51, 0.194 / 0.654, 0.192 / 0.701;
+# sphere: 0 / 0.532, 13.5 / 13.3, 0.350 / 1.268, 0.188 / 1.886.
+@pytest.mark.parametrize("prior", ["entropy", "tv"])
+@pytest.mark.parametrize("surface", ["bumps", "peaks"])
+def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(surface,
+                                                                             prior):
+    _, error, _ = solved(surface, 0.0, prior, True)
+    assert error < 0.25
+    _, error, calibrated = solved(surface, 0.005, prior, True)
+    assert 0.5 < calibrated < 0.6
+    assert error < 2.0 * calibrated
+
+
+@pytest.mark.parametrize("surface", ["bumps", "sphere", "peaks"])
+def test_piecewise_constant_albedo_biases_minimal_variance(surface):
+    """Minimal variance bends the shape to even the albedo out (4-13 degrees). On the
+    noisy sphere (1 492 pixels, a third of them in the low-albedo stripe and disc) entropy
+    and tv are not within 2x of least squares (1.27, 1.89 against 2 x 0.532), only far
+    better than variance: the noise of the albedo, which the GBR scales, moves the
+    minimum of both criteria by more than the shading does."""
+    variance = solved(surface, 0.005, "variance", True)[1]
+    assert variance > 4.0
+    for prior in ("entropy", "tv"):
+        assert solved(surface, 0.005, prior, True)[1] < 0.25 * variance
+
+
 def test_fewer_than_four_images_are_refused():
     with pytest.raises(InputError, match="at least 4"):
         hjvision.photometric_stereo(np.ones((3, 8, 8)), ring(3), method="uncalibrated")
+
+
+def test_orientation_lights_needs_one_light_per_image():
+    images, lights, mask, _, _ = case("bumps", 0.0)
+    with pytest.raises(InputError, match="one finite"):
+        hjvision.photometric_stereo(images, lights[:5], mask, method="uncalibrated",
+                                    orientation="lights")
+
+
+def test_fewer_than_four_images_exit_2_from_the_command_line(tmp_path):
+    steps = [{"use": "scene.synthetic", "surface": "sphere", "shape": [24, 24],
+              "reflectance": {"use": "lambert", "albedo": 0.8},
+              "lights": {"use": "directional", "directions": ring(3).tolist()}},
+             {"use": "photometric_stereo", "method": {"use": "uncalibrated"}}]
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump({"version": 1, "name": "u3", "steps": steps}))
+    result = run_cli("run", str(config), "-o", str(tmp_path / "out"), "--no-record")
+    assert result.returncode == 2, result.stderr
+    assert "at least 4" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
