@@ -22,21 +22,27 @@ the key is complete; the compiled code is what ``njit`` with the same options pr
 A qualname that carries the hash (what :func:`specialize` does to tell its pairings
 apart) was not used for plain kernels: it must be computed at decoration time, before the
 helpers a function calls later in its module or from a later import exist.
+
+Why the dispatchers are lazy: creating a numba dispatcher needs numba (about a second to
+import here), and the plugin modules that define the kernels are imported to register
+the plugins, by every command. :func:`jit` returns a :class:`LazyDispatcher` that imports
+numba and creates the dispatcher on its first call (or attribute access); it then makes
+every function the kernel reaches see real dispatchers (and :data:`prange` numba's),
+so that numba compiles, and :func:`reach_hash` hashes, exactly what an eager ``njit``
+would have given.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import sys
+import threading
 import types
 from collections.abc import Callable
 from typing import Any
 
-import numba
 import numpy as np
-from numba import njit
-from numba.core.caching import FunctionCache
-from numba.core.dispatcher import Dispatcher
 
 _SPECIALIZED: dict[tuple, Any] = {}
 _BY_IDENTITY: dict[tuple, Any] = {}
@@ -48,6 +54,130 @@ PARALLEL_MIN_NODES = 256 * 256
 def use_parallel(size: int) -> bool:
     """Whether a stencil loop over ``size`` nodes should run on several threads."""
     return size >= PARALLEL_MIN_NODES
+
+
+def prange(*args):
+    """``numba.prange`` without importing numba: write ``from hjvision.kernels import prange``.
+
+    Outside a compiled function it is ``range``; before a kernel that uses it compiles,
+    the global is replaced by ``numba.prange`` (which numba recognizes by identity).
+    """
+    return range(*args)
+
+
+@functools.cache
+def _nb() -> types.SimpleNamespace:
+    """numba, imported on the first compile (not when a kernel is defined)."""
+    import numba
+    from numba.core.dispatcher import Dispatcher
+    from numba.core.typing.typeof import typeof_impl
+
+    @typeof_impl.register(LazyDispatcher)
+    def _typeof_lazy(value, c):  # a lazy kernel passed as an argument to a compiled one
+        return typeof_impl(value.dispatcher, c)
+
+    return types.SimpleNamespace(numba=numba, njit=numba.njit, Dispatcher=Dispatcher)
+
+
+# One lock for every creation: a kernel reaching others creates them under it (RLock).
+_CREATE_LOCK = threading.RLock()
+
+
+class LazyDispatcher:
+    """A numba dispatcher created (numba imported) on its first call or attribute use.
+
+    Calls and attributes (``targetoptions``, ``stats``, ``signatures``, ...) go to the
+    dispatcher that ``njit`` with the same options gives; ``py_func`` and the function's
+    name and docstring are there without creating it. Once created, the module global
+    the decorator bound is the dispatcher itself, so calls inside its module skip this
+    wrapper.
+    """
+
+    def __init__(self, py: types.FunctionType, cache: bool, options: dict):
+        self._dispatcher = None
+        self.py_func = py
+        self._cache_on = cache
+        self._options = options
+        functools.update_wrapper(self, py)
+
+    @property
+    def dispatcher(self):
+        """The numba dispatcher (created now if it is not yet)."""
+        d = self._dispatcher
+        return d if d is not None else self._create()
+
+    def _create(self):
+        with _CREATE_LOCK:
+            if self._dispatcher is not None:
+                return self._dispatcher
+            py = self.py_func
+            # first, so that a kernel that reaches this one back (recursion) finds it
+            self._dispatcher = _compile(py, self._cache_on, self._options)
+            _resolve(py, set())
+            module = sys.modules.get(py.__module__)
+            if module is not None and vars(module).get(py.__name__) is self:
+                setattr(module, py.__name__, self._dispatcher)
+            return self._dispatcher
+
+    def __call__(self, *args, **kwargs):
+        d = self._dispatcher
+        if d is None:
+            d = self._create()
+        return d(*args, **kwargs)
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name == "_dispatcher":
+            raise AttributeError(name)
+        return getattr(self.dispatcher, name)
+
+    def __repr__(self) -> str:
+        state = "created" if self._dispatcher is not None else "not created yet"
+        return f"<LazyDispatcher {self.py_func.__module__}.{self.py_func.__qualname__} ({state})>"
+
+
+def _resolved(value, names, seen):
+    """``value`` as numba must see it: the dispatcher of a lazy one, numba's prange."""
+    if value is prange:
+        return _nb().numba.prange
+    if isinstance(value, LazyDispatcher):
+        return value.dispatcher  # creating it resolves what it reaches
+    if isinstance(value, types.FunctionType):
+        _resolve(value, seen)
+    elif isinstance(value, types.ModuleType):
+        attrs = vars(value)
+        for name in names:
+            if name in attrs and (attrs[name] is prange
+                                  or isinstance(attrs[name], LazyDispatcher)):
+                setattr(value, name, _resolved(attrs[name], names, seen))
+    elif isinstance(value, _nb().Dispatcher):
+        _resolve(value.py_func, seen)
+    return value
+
+
+def _resolve(py: types.FunctionType, seen: set[int]) -> None:
+    """Replace lazy kernels and :data:`prange` in the globals and closure ``py`` reaches.
+
+    The same walk as :func:`reach_hash` (the names the code uses, its closure, the
+    attributes of modules it names, recursively through the functions reached).
+    """
+    if id(py) in seen:
+        return
+    seen.add(id(py))
+    names = _names(py.__code__)
+    g = py.__globals__
+    for name in names:
+        if name in g:
+            new = _resolved(g[name], names, seen)
+            if new is not g[name]:
+                g[name] = new
+    for cell in py.__closure__ or ():
+        try:
+            value = cell.cell_contents
+        except ValueError:  # a cell not filled yet
+            continue
+        new = _resolved(value, names, seen)
+        if new is not value:
+            cell.cell_contents = new
 
 
 # Reassociation, contraction and reciprocals, not the no-NaN/no-inf assumptions: a blow-up
@@ -97,7 +227,9 @@ def _names(code: types.CodeType) -> list[str]:
 
 
 def _value_token(value, names, h, seen) -> None:
-    if isinstance(value, Dispatcher):
+    if isinstance(value, LazyDispatcher):
+        value = value.dispatcher
+    if isinstance(value, _nb().Dispatcher):
         h.update(_options_tag(value.targetoptions).encode())
         _walk(value.py_func, h, seen)
     elif isinstance(value, types.FunctionType):
@@ -108,7 +240,8 @@ def _value_token(value, names, h, seen) -> None:
         # dict, not getattr, so that lazy module attributes are not imported here
         attrs = vars(value)
         for name in names:
-            if name in attrs and isinstance(attrs[name], (Dispatcher, *_SIMPLE)):
+            if name in attrs and isinstance(attrs[name],
+                                            (_nb().Dispatcher, LazyDispatcher, *_SIMPLE)):
                 h.update(f".{name}=".encode())
                 _value_token(attrs[name], names, h, seen)
     else:
@@ -144,8 +277,10 @@ def reach_hash(fn: Callable) -> str:
     value of every constant global numba freezes into the code (numbers, strings,
     tuples, arrays). Equal hashes mean the same code reaches the same code.
     """
-    h = hashlib.sha256(f"numba={numba.__version__}".encode())
-    _walk(getattr(fn, "py_func", fn), h, {})
+    py = getattr(fn, "py_func", fn)
+    _resolve(py, set())  # hash what numba compiles: dispatchers, not lazy wrappers
+    h = hashlib.sha256(f"numba={_nb().numba.__version__}".encode())
+    _walk(py, h, {})
     return h.hexdigest()
 
 
@@ -157,18 +292,31 @@ def _options_tag(options: dict) -> str:
     return repr(sorted((k, norm(v)) for k, v in options.items()))
 
 
-class _ReachCache(FunctionCache):
-    """numba's cache with the reach hash and the compile options in the index key."""
+@functools.cache
+def _reach_cache_class() -> type:
+    from numba.core.caching import FunctionCache
 
-    def __init__(self, py_func, options_tag: str):
-        super().__init__(py_func)
-        self._options_tag = options_tag
-        self._reach: str | None = None
+    class _ReachCache(FunctionCache):
+        """numba's cache with the reach hash and the compile options in the index key."""
 
-    def _index_key(self, sig, codegen):
-        if self._reach is None:
-            self._reach = reach_hash(self._py_func)
-        return (*super()._index_key(sig, codegen), self._reach, self._options_tag)
+        def __init__(self, py_func, options_tag: str):
+            super().__init__(py_func)
+            self._options_tag = options_tag
+            self._reach: str | None = None
+
+        def _index_key(self, sig, codegen):
+            if self._reach is None:
+                self._reach = reach_hash(self._py_func)
+            return (*super()._index_key(sig, codegen), self._reach, self._options_tag)
+
+    _ReachCache.__module__ = __name__
+    return _ReachCache
+
+
+def __getattr__(name: str):
+    if name == "_ReachCache":  # a subclass of numba's cache: defined when numba is
+        return _reach_cache_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _importable(py: types.FunctionType) -> bool:
@@ -183,9 +331,9 @@ def _importable(py: types.FunctionType) -> bool:
 
 
 def _compile(py: types.FunctionType, cache: bool, options: dict):
-    fn = njit(**options)(py)
+    fn = _nb().njit(**options)(py)
     if cache and _importable(py):
-        fn._cache = _ReachCache(py, _options_tag(options))
+        fn._cache = _reach_cache_class()(py, _options_tag(options))
     return fn
 
 
@@ -210,8 +358,8 @@ def jit(fn=None, *, parallel: bool = False, fastmath: bool | frozenset = False,
             if v != {"parallel": False, "fastmath": False, "error_model": "python"}[k]}
     opts.update(options)
     if fn is None:
-        return lambda f: _compile(f, cache, opts)
-    return _compile(fn, cache, opts)
+        return lambda f: LazyDispatcher(f, cache, opts)
+    return LazyDispatcher(fn, cache, opts)
 
 
 def kernel_jit(fn=None, **options):
@@ -276,6 +424,7 @@ def specialize(template: Callable, *, parallel: bool = False,
     if fn is not None:
         return fn
     py = _renamed(template, "", kernels)
+    _resolve(py, set())
     options = {"parallel": bool(parallel), "fastmath": _fastmath(fm),
                "error_model": KERNEL_ERROR_MODEL}
     tag_src = f"{template.__module__}.{template.__qualname__}|{_options_tag(options)}|" \

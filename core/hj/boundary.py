@@ -10,11 +10,10 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import prange
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
-from hjvision.kernels import specialize, use_parallel
+from hjvision.kernels import prange, specialize, use_parallel
 
 BC_KINDS = ("periodic", "neumann", "extrapolate", "dirichlet")
 

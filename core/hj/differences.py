@@ -7,11 +7,10 @@ forward difference in y is D_y^+ v[i, j] = (v[i-1, j] - v[i, j]) / dy.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.grid import Grid
 from hjvision.hj.boundary import BoundaryCondition
-from hjvision.kernels import specialize, use_parallel
+from hjvision.kernels import prange, specialize, use_parallel
 
 
 def one_sided_differences(v: np.ndarray, grid: Grid, bc: BoundaryCondition | str | None = None,

@@ -18,9 +18,8 @@ from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
-from numba import prange
 
-from hjvision.kernels import specialize, use_parallel
+from hjvision.kernels import prange, specialize, use_parallel
 
 TimeIntegratorName = Literal["euler", "tvd_rk2", "tvd_rk3"]
 Stage = Callable[[np.ndarray, float, float], np.ndarray]

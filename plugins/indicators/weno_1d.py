@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.hj import specialize, use_parallel
+from hjvision.kernels import prange
 from hjvision.plugins.indicators.base import REFERENCES, WenoIndicator, indicator_params
 
 

@@ -11,11 +11,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import prange
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
-from hjvision.kernels import serial_and_threaded, use_parallel
+from hjvision.kernels import prange, serial_and_threaded, use_parallel
 from hjvision.plugins.levelset._stencil import central, central_at, closest_speed
 
 if TYPE_CHECKING:

@@ -11,10 +11,9 @@ away.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.grid import Grid
-from hjvision.kernels import jit, kernel_jit, serial_and_threaded, use_parallel
+from hjvision.kernels import jit, kernel_jit, prange, serial_and_threaded, use_parallel
 from hjvision.plugins.levelset._stencil import central_at
 
 

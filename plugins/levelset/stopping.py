@@ -13,10 +13,9 @@ References
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.grid import Grid
-from hjvision.kernels import kernel_jit
+from hjvision.kernels import kernel_jit, prange
 from hjvision.plugins.levelset._stencil import central
 
 

@@ -8,11 +8,10 @@ business). The march samples the height field bilinearly with half-cell steps.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
-from hjvision.kernels import jit
+from hjvision.kernels import jit, prange
 
 
 @jit(parallel=True)

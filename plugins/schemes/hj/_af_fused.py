@@ -24,9 +24,9 @@ last bit; tests/plugins/schemes/test_hj_fast_paths.py checks it on smooth and ki
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.hj import BoundaryCondition, scratch, specialize, use_parallel
+from hjvision.kernels import prange
 from hjvision.plugins.indicators.weno_2d import Weno2D, weights_row
 from hjvision.plugins.schemes.hj.lax_wendroff import LaxWendroff
 from hjvision.plugins.schemes.hj.llf import LocalLaxFriedrichs

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from hjvision.errors import InputError
 from hjvision.hj import HJScheme, specialize, use_parallel
+from hjvision.kernels import prange
 from hjvision.plugin import Filter, Indicator, Params, PluginSpec, plugin_field
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numba import prange
 
 from hjvision.hj import HJScheme, output_array, specialize, use_parallel
+from hjvision.kernels import prange
 from hjvision.plugin import Params
 
 

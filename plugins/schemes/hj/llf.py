@@ -5,12 +5,12 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numba import prange
 from pydantic import Field
 
 from hjvision.hj import output_array, specialize, use_parallel
 from hjvision.hj.mol import MethodOfLinesScheme
 from hjvision.hj.time import TimeIntegratorName
+from hjvision.kernels import prange
 from hjvision.plugin import Params
 
 
