@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import hjvision
 from hjvision.grid import Grid
 from hjvision.plugin import Integrator
 from hjvision.plugins.scenes.surfaces import peaks, sphere, vase
-from hjvision.plugins.schemes.integration._edges import mask_edges
-from hjvision.plugins.schemes.integration.bilateral import Bilateral
+from hjvision.plugins.schemes.integration._edges import mask_edges, weighted_laplacian
+from hjvision.plugins.schemes.integration.bilateral import Bilateral, _Pattern
 from hjvision.plugins.schemes.integration.edge_preserving import EdgePreserving, edge_curl
 from hjvision.plugins.schemes.integration.poisson import Poisson
 from hjvision.registry import get_registry
@@ -87,9 +88,10 @@ def test_edge_preserving_is_second_order_on_smooth_surfaces(surface, shrink, ord
     assert errors[-1] < {sphere: 3e-5, vase: 2.2e-4, peaks: 5.5e-5}[surface]
 
 
+@pytest.mark.parametrize("init", ["edge_preserving", "least_squares"])
 @pytest.mark.parametrize("surface, shrink", [(sphere, 0.9), (peaks, None)])
-def test_bilateral_converges_on_smooth_surfaces(surface, shrink):
-    errors = [rms(Bilateral(tol=1e-10).integrate(p, q, m, g).depth, u, m)
+def test_bilateral_converges_on_smooth_surfaces(surface, shrink, init):
+    errors = [rms(Bilateral(tol=1e-10, init=init).integrate(p, q, m, g).depth, u, m)
               for g, u, p, q, m in (case(surface, n, shrink) for n in SIZES)]
     # The sigmoid weights leave 1/2 by O(h) on curved surfaces: between first and
     # second order.
@@ -107,6 +109,55 @@ def test_edge_preserving_and_bilateral_recover_the_crack_least_squares_smears():
     assert rms(bini.depth, z, mask) < 0.12 * plain
     assert edge.info["downweighted_edges"] == 97
     assert bini.info["reweightings"] > 10
+
+
+def test_bilateral_from_least_squares_opens_the_crack_reweighting_by_reweighting():
+    # The reference start: the first solve is plain least squares, the cut then grows.
+    grid, z, p, q, mask = crack(64)
+    plain = rms(Poisson(tol=1e-12).integrate(p, q, mask, grid).depth, z, mask)
+    reference = Bilateral(init="least_squares").integrate(p, q, mask, grid)
+    started = Bilateral().integrate(p, q, mask, grid)
+    assert rms(reference.depth, z, mask) < 0.12 * plain
+    assert reference.info["reweightings"] > 32  # about one per pixel of the 32 px crack
+    assert reference.info["init_iterations"] == 0 and started.info["init_iterations"] > 0
+    # The edge-preserving start holds the crack already: fewer reweightings, same depth.
+    assert started.info["reweightings"] < 0.75 * reference.info["reweightings"]
+    assert abs(rms(started.depth, z, mask) - rms(reference.depth, z, mask)) < 0.01
+
+
+def test_bilateral_pattern_is_the_weighted_laplacian_with_the_anchors():
+    mask = np.ones((7, 9), bool)
+    mask[3, 2:6] = False  # a hole
+    mask[0, 8] = True
+    mask[1, 7:] = False
+    mask[0, 7] = False  # (0, 8) alone: a second component
+    edges = mask_edges(mask)
+    c = np.random.default_rng(1).uniform(0.1, 2.0, edges.a.size)
+    pattern = _Pattern(edges)
+    expected = weighted_laplacian(edges, c).toarray()
+    expected[pattern.anchors, pattern.anchors] += c.max()
+    assert edges.components == 2 and pattern.anchors.size == 2
+    assert np.array_equal(pattern.matrix(c).toarray(), expected)
+
+
+@pytest.mark.parametrize("init", ["edge_preserving", "least_squares"])
+def test_bilateral_perspective_log_depth_is_second_order(init):
+    errors = []
+    for n in SIZES:
+        grid = Grid.pixels((n, n))
+        X, Y = grid.mesh()
+        s = n / 2.0
+        g = 0.2 * np.exp(-((X / s) ** 2 + (Y / s - 0.1) ** 2))
+        v = np.log(2.0) + g
+        camera = get_registry().create("camera", {"use": "perspective",
+                                                  "focal_length": 1.5 * n})
+        normals = camera.normals_from_gradients(-2 * X / s**2 * g,
+                                                -2 * (Y / s - 0.1) / s * g, grid)
+        out = hjvision.integrate_normals(normals, camera=camera, grid=grid, method={
+            "use": "bilateral", "tol": 1e-10, "init": init})
+        errors.append(rms(out.integral, v, np.ones(grid.shape, bool)))
+    assert min(orders(errors)) > 1.95
+    assert errors[-1] < 5e-6
 
 
 def test_edge_preserving_iterations_reweight_by_the_residual():
