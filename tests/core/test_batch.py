@@ -99,6 +99,7 @@ def test_unknown_sweep_keys_and_versions(tmp_path):
         load_sweep(write_sweep(tmp_path, {**AXES, "seed": [1, 2, 3]}, combine="zip"))
 
 
+@pytest.mark.slow
 def test_the_table_holds_the_metrics_of_the_same_runs_done_one_by_one(tmp_path):
     path = write_sweep(tmp_path, AXES)
     result = run_sweep(path, output=tmp_path / "out", workers=0)

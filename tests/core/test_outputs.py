@@ -112,6 +112,7 @@ def test_config_yaml_lists_use_first_in_every_step(tmp_path):
     assert next(iter(written["steps"][1]["method"])) == "use"
 
 
+@pytest.mark.slow
 def test_a_long_segmentation_recording_stays_under_a_stated_size(tmp_path):
     """1000 iterations at 128^2, the step asking for the level set at every iteration:
     ``every: 50`` keeps 21 frames (0, 50, ..., 1000) and ``max_image_size: 64`` halves

@@ -51,6 +51,7 @@ def step_configs(draw):
     return {"version": 1, "name": "fuzz", "steps": steps}
 
 
+@pytest.mark.slow
 @FUZZ
 @given(config=step_configs())
 def test_configs_of_every_step_validate_to_0_or_2(workdir, config):
@@ -71,6 +72,7 @@ FRAGMENTS = st.sampled_from([
 ])
 
 
+@pytest.mark.slow
 @FUZZ
 @given(suffix=st.sampled_from([".yaml", ".toml", ".json", ".yml"]),
        parts=st.lists(FRAGMENTS, max_size=8), noise=st.text(max_size=20))
@@ -110,6 +112,7 @@ def _data_folder(root, changes):
             target.write_bytes(content)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(changes=st.lists(BAD_FILES, max_size=3),
        options=st.fixed_dictionaries({}, optional={

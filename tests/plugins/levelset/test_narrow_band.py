@@ -114,6 +114,7 @@ def test_narrow_band_statistics_on_overlapping_tiles_equal_the_full_grid(tile):
         assert e_1 == pytest.approx(full[1], rel=1e-12)  # summed tile by tile
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extended", [False, True])
 @pytest.mark.parametrize("n", [102, 202])
 def test_narrow_band_segments_the_rhombus_as_the_full_grid(n, extended):

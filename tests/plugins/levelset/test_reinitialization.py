@@ -37,6 +37,7 @@ def test_a_distorted_circle_keeps_its_front_and_gets_its_distance():
     assert np.abs(d - exact)[near].max() < 0.2 * grid.dx
 
 
+@pytest.mark.slow
 def test_every_n_iterations_keeps_v_a_distance_with_c():
     """With c the level sets pile up at the edge (median |grad v| 12 and 32 on the band
     at 102, 202 nodes); reinitialised every 10 iterations v stays a distance and the

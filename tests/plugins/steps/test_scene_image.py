@@ -105,6 +105,7 @@ def test_front_outside_the_image_is_refused(tmp_path):
         run_pipeline(config, write=False)
 
 
+@pytest.mark.slow
 def test_horse_with_its_mask_scores_dice_and_without_it_does_not(tmp_path):
     """The horse in pixel units: shrinking from the border with c~ on the sparse field,
     edges at |grad(G * I)| ~ 0.02 per pixel (mu 4). Dice 0.946 (measured)."""
@@ -128,6 +129,7 @@ def test_horse_with_its_mask_scores_dice_and_without_it_does_not(tmp_path):
                                   result.artifacts["segmentation"])
 
 
+@pytest.mark.slow
 def test_coins_in_pixels_equal_coins_on_a_width_4_grid(tmp_path):
     """Lengths scale out: edge_scale = dx of the width-4 grid gives the same velocity,
     and the stopping rule per unit time is scale-free."""

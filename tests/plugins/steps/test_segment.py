@@ -79,6 +79,7 @@ def test_image_index_outside_the_images_is_refused(tmp_path):
         run_pipeline(_config(tmp_path, {"image_index": 3}), write=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", [
     {"use": "weno5"},
     {"use": "adaptive_filtered", "monotone": {"use": "llf"}, "high_order": {"use": "lax_wendroff"}},

@@ -54,6 +54,7 @@ def least_squares_poisson(sc, mask):
 CASES = {("sphere", 20, 0.5): 10.3, ("vase", 50, 0.6): 7.9, ("sphere", 10, 0.3): 5.4}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES), ids=lambda c: f"{c[0]}-c{c[1]}-ks{c[2]}")
 def test_blend_with_true_separation_converges_where_lambertian_least_squares_does_not(case):
     surface, c, k_s = case

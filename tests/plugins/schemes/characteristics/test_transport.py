@@ -67,6 +67,7 @@ BOUNDS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("surface", ["sphere", "vase", "peaks"])
 @pytest.mark.parametrize("camera_name", ["orthographic", "perspective"])

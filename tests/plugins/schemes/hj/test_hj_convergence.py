@@ -33,6 +33,7 @@ SMOOTH = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", SMOOTH, ids=list(SMOOTH))
 def test_orders_before_the_kink_2d(case):
     spec, cfl, (lo, hi) = SMOOTH[case]
@@ -43,6 +44,7 @@ def test_orders_before_the_kink_2d(case):
     assert np.all(observed_orders(linf) > lo - 0.5), f"Linf orders {observed_orders(linf)}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["llf", "lax_wendroff", "weno5", "adaptive_filtered"])
 def test_orders_before_the_kink_1d(case):
     spec, cfl, (lo, hi) = SMOOTH[case]

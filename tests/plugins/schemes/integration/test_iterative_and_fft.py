@@ -107,6 +107,7 @@ def test_rectangle_methods_distort_a_non_rectangular_object(surface):
 
 # ------------------------------------------------------------------------ Horn-Brooks
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface, shrink, sizes, bound", [(sphere, 0.9, SIZES, 1.5e-4),
                                                            (peaks, None, JACOBI_SIZES, 2.1e-4)])
 def test_horn_brooks_is_second_order(surface, shrink, sizes, bound):
@@ -154,6 +155,7 @@ def test_durou_courteille_converges_to_the_poisson_solution(surface, shrink):
     assert jacobi.info["sweeps"] > 100
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface, shrink, sizes, bound", [(sphere, 0.9, SIZES, 3e-5),
                                                            (peaks, None, JACOBI_SIZES, 2.1e-4)])
 def test_durou_courteille_is_second_order(surface, shrink, sizes, bound):
@@ -187,6 +189,7 @@ def perspective_case(n):
     return grid, camera, normals, v
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, sizes", [({"use": "frankot_chellappa", "boundary": "mirror"},
                                              SIZES),
                                             ({"use": "horn_brooks", "tol": 1e-12}, JACOBI_SIZES),

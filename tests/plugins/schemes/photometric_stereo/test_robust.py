@@ -89,6 +89,7 @@ BOUNDS = {0.0: {"least_squares": (1.0, 1.05), "l1": (0.0, 0.45), "sbl": (0.0, 0.
                   "low_rank": (0.0, 0.75)}}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("noise", [0.0, 0.005])
 def test_robust_methods_beat_least_squares_on_shadows_and_highlights(shadowed_scene, noise):
     lights, scenes = shadowed_scene

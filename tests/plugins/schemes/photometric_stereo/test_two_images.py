@@ -38,6 +38,7 @@ def angles(normals, truth, mask):
 MEASURED = {"sphere": (0.0069, 0.871), "vase": (0.0193, 0.981), "peaks": (0.0403, 0.376)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface", list(MEASURED))
 def test_least_curl_picks_the_true_candidates(surface):
     ps2, dps = [], []
@@ -63,6 +64,7 @@ def test_least_curl_picks_the_true_candidates(surface):
     assert np.log2(dps[0] / dps[-1]) / 2 > 0.9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("surface,noise,ps2_bound,dps_bound", [
     ("vase", 0.01, 0.6, 1.95),    # measured 0.545 and 1.906
     ("peaks", 0.005, 4.5, 0.8),   # measured 4.216 and 0.759: PS2 loses pieces' signs

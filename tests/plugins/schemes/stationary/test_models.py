@@ -123,6 +123,7 @@ def test_residual_form_of_lambert_is_the_lambert_equation():
     assert 1.0 < ax < 1.5 and 1.0 < ay < 1.5
 
 
+@pytest.mark.slow
 def test_radiance_only_model_with_lax_friedrichs_sweeping():
     model = Minnaert()
     light = Directional(directions=[list(OBLIQUE)])
@@ -142,6 +143,7 @@ def test_radiance_only_model_with_lax_friedrichs_sweeping():
 MINNAERT_OBLIQUE = [1.066e-2, 5.866e-3, 3.064e-3]
 
 
+@pytest.mark.slow
 def test_azimuth_dependent_model_takes_the_residual_form():
     out = []
     for n in SIZES:

@@ -55,6 +55,7 @@ def test_local_search_on_the_whole_vase():
     assert np.array(local) == pytest.approx(np.array(full), rel=1e-3)
 
 
+@pytest.mark.slow
 def test_local_search_in_perspective_is_the_full_search():
     # the perspective cycle with the same descent (seeded by b* = (f p, 1 + x . p) / W):
     # the same depths to rounding on the whole vase, no boundary data

@@ -108,6 +108,7 @@ def test_filtered_scheme_with_weno5_reaches_the_steady_state_without_the_dent():
     assert np.all(orders(err) > 2.9)
 
 
+@pytest.mark.slow
 def test_adaptive_filtered_settles_with_a_stable_high_order_scheme():
     # with its default S^A (Lax-Wendroff) the adaptive scheme never settles: condition
     # (11) makes it S^A on all of the regular region R^n, and Lax-Wendroff does not damp
