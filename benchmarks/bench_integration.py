@@ -6,6 +6,9 @@
 - ``poisson`` on a disc of about 1 Mpx inside a 1130 x 1130 grid (aim: < 2 s), beside
   ``dct`` on the same grid (the fast solver that distorts a non-rectangular object) and
   on a quarter of the pixels (the cost should grow linearly).
+- ``edge_preserving`` (aim at 1 Mpx: < 2 s) and ``bilateral`` on the 1024 x 1024 crack
+  surface of ``integration_table.py``, each beside ``poisson`` timed in the same child:
+  time ratio, RMSE in pixels, reweightings.
 
 Each case runs in a forked child (``_common.isolated``); its peak RSS is measured from
 the moment its inputs exist (``rss_inputs_mb``), so the difference is the method's own.
@@ -81,6 +84,46 @@ def poisson_case(side: int, solver: str, repeat: int) -> dict:
             "peak_rss_mb": peak_mb}
 
 
+def discontinuity_case(n: int, method: str, params: dict, repeat: int) -> dict:
+    from integration_table import crack
+
+    from hjvision.registry import get_registry
+
+    grid, z, p, q, mask = crack(n)
+    registry = get_registry()
+    poisson = registry.create("scheme", {"use": "poisson"})
+    integrator = registry.create("scheme", {"use": method, **params})
+    small = crack(16)
+    integrator.integrate(small[2], small[3], small[4], small[0])  # compile
+    poisson_best, _ = timeit(lambda: poisson.integrate(p, q, mask, grid), 3)
+    reset_peak_rss()
+    inputs_mb = peak_rss_mb()
+    out = []
+    best, median = timeit(lambda: out.append(integrator.integrate(p, q, mask, grid)), repeat)
+    e = out[-1].depth - z
+    return {"method": method, "params": params, "grid": f"{n}x{n}", "best_s": best,
+            "median_s": median, "poisson_best_s": poisson_best,
+            "ratio_to_poisson": best / poisson_best,
+            "rmse_px": float(np.sqrt(np.mean((e - e.mean()) ** 2))),
+            "reweightings": out[-1].info.get("reweightings"),
+            "cg_iterations": out[-1].info.get("iterations"), "rss_inputs_mb": inputs_mb,
+            "peak_rss_mb": peak_rss_mb()}
+
+
+DISCONTINUITY_CASES = (("edge_preserving", {}, 3), ("bilateral", {}, 3),
+                       ("bilateral", {"init": "least_squares"}, 1))
+
+
+def discontinuity_rows(n: int = 1024) -> list[dict]:
+    rows = [isolated(discontinuity_case, n, method, params, repeat)[0]
+            for method, params, repeat in DISCONTINUITY_CASES]
+    print(f"\ndiscontinuity-preserving integrators on the {n}x{n} crack surface, "
+          "poisson in the same child")
+    print_table(rows, ["method", "params", "best_s", "poisson_best_s", "ratio_to_poisson",
+                       "rmse_px", "reweightings", "rss_inputs_mb", "peak_rss_mb"])
+    return rows
+
+
 def main() -> dict:
     load_start = [round(x, 2) for x in os.getloadavg()]
     # Compile the numba kernels once so that no case pays for it.
@@ -107,9 +150,11 @@ def main() -> dict:
     scaling = (large["best_s"] / small["best_s"]) / (large["unknowns"] / small["unknowns"])
     print(f"\npoisson time per unknown, 1 Mpx vs 0.25 Mpx: {scaling:.2f} (1 = linear)")
 
+    discontinuity = discontinuity_rows()
     payload = {"load_average_start": load_start, "dct": dct_rows, "poisson": poisson_rows,
-               "poisson_linear_scaling": scaling,
-               "aims": {"dct_ratio_max": 1.5, "poisson_1mpx_s_max": 2.0}}
+               "poisson_linear_scaling": scaling, "discontinuity": discontinuity,
+               "aims": {"dct_ratio_max": 1.5, "poisson_1mpx_s_max": 2.0,
+                        "edge_preserving_1mpx_s_max": 2.0}}
     path = write_results("integration", payload)
     print(f"wrote {path}")
     return payload

@@ -8,7 +8,8 @@ rectangle. RMSE (pixels) after removing the mean offset, best CPU time of 3 runs
 (numba kernels compiled before timing). The talk's figures (its own discontinuous
 surface, so only the trend compares): direct quadratic (Simchony, here ``dct``) 9.47 /
 0.23 s; iterative non-quadratic (Durou et al. 2009) 2.87 / 81.3 s; the edge-preserving
-method 0.49 / 0.32 s.
+method 0.49 / 0.32 s. ``bilateral`` runs from its default edge-preserving start and, as
+``bilateral:least_squares``, from the reference implementation's least-squares start.
 
 Run: ``.venv/bin/python benchmarks/integration_table.py [n]``.
 """
@@ -47,7 +48,7 @@ def main(n: int = 256) -> dict:
                ("horn_brooks", {"tol": 1e-6}), ("durou_courteille", {"tol": 1e-6}),
                ("edge_preserving", {}),
                ("edge_preserving:iterated", {"a": 20.0, "iterations": 10}),
-               ("bilateral", {})]
+               ("bilateral", {}), ("bilateral:least_squares", {"init": "least_squares"})]
     registry = get_registry()
     small = crack(16)
     rows = []
@@ -55,7 +56,8 @@ def main(n: int = 256) -> dict:
         integrator = registry.create("scheme", {"use": label.split(":")[0], **params})
         integrator.integrate(*small[2:4], small[4], small[0])  # compile
         times = []
-        for _ in range(1 if label in ("durou_courteille", "horn_brooks", "bilateral") else 3):
+        slow = ("durou_courteille", "horn_brooks", "bilateral:least_squares")
+        for _ in range(1 if label in slow else 3):
             start = time.process_time()
             out = integrator.integrate(p, q, mask, grid)
             times.append(time.process_time() - start)
@@ -64,10 +66,17 @@ def main(n: int = 256) -> dict:
         talk = TALK.get(label, (None, None))
         rows.append({"method": label, "rmse_px": rmse, "cpu_s": min(times),
                      "talk_rmse": talk[0], "talk_cpu_s": talk[1],
-                     "params": dict(integrator.params)})
+                     "params": dict(integrator.params),
+                     "reweightings": out.info.get("reweightings"),
+                     "cg_iterations": out.info.get("iterations")})
         print(f"{label}: rmse {rmse:.3f} px, cpu {min(times):.3f} s", flush=True)
-    print(f"\n{n}x{n} crack surface; talk's figures beside (its own surface and machine)")
-    print_table(rows, ["method", "rmse_px", "cpu_s", "talk_rmse", "talk_cpu_s"])
+    poisson = next(row["cpu_s"] for row in rows if row["method"] == "poisson")
+    for row in rows:
+        row["x_poisson"] = row["cpu_s"] / poisson
+    print(f"\n{n}x{n} crack surface; talk's figures beside (its own surface and machine); "
+          f"x_poisson: CPU time over poisson's in this run")
+    print_table(rows, ["method", "rmse_px", "cpu_s", "x_poisson", "reweightings",
+                       "talk_rmse", "talk_cpu_s"])
     payload = {"n": n, "rows": rows}
     path = write_results("integration_table", payload)
     print(f"wrote {path}")
