@@ -49,7 +49,8 @@ class PhotometricStereo(Step):
         method: PluginSpec = plugin_field(
             "scheme", "least_squares", base=PhotometricStereoSolver,
             description="Photometric-stereo solver (least_squares: Woodham's per-pixel "
-                        "least squares with attached shadows left out).")
+                        "least squares with attached shadows left out; uncalibrated: the "
+                        "lights are estimated, as the artifact estimated_lights).")
 
     def _solver(self) -> PhotometricStereoSolver:
         return self.create("scheme", self.params.method, base=PhotometricStereoSolver)
