@@ -60,13 +60,18 @@ def canonical(b):
     return mu, nu, float(lam)
 
 
-def _albedos(b, x):
-    """rho (m, n) of the candidates x (m, 3) = (mu, nu, log lambda)."""
+def quadratic(b):
+    """(4, n) ``|b_xy|^2, b1 b3, b2 b3, b3^2``: rho^2 of every GBR is linear in them."""
     b1, b2, b3 = b[:, 0], b[:, 1], b[:, 2]
-    r1 = b1[None] + x[:, :1] * b3[None]
-    r2 = b2[None] + x[:, 1:2] * b3[None]
-    r3 = np.exp(x[:, 2:3]) * b3[None]
-    return np.sqrt(r1 * r1 + r2 * r2 + r3 * r3)
+    return np.stack([b1 * b1 + b2 * b2, b1 * b3, b2 * b3, b3 * b3])
+
+
+def _albedos(q, x):
+    """rho (m, n) of the candidates x (m, 3) = (mu, nu, log lambda), from ``quadratic``:
+    ``rho^2 = |b_xy|^2 + 2 mu b1 b3 + 2 nu b2 b3 + (mu^2 + nu^2 + lambda^2) b3^2``."""
+    mu, nu, lam2 = x[:, 0], x[:, 1], np.exp(2.0 * x[:, 2])
+    c = np.stack([np.ones_like(mu), 2.0 * mu, 2.0 * nu, mu * mu + nu * nu + lam2], axis=1)
+    return np.sqrt(np.maximum(c @ q, 0.0))
 
 
 class Prior:
@@ -103,31 +108,48 @@ class Prior:
             terms = np.where(p > 0, p * np.log(p), 0.0)
         return -terms.sum(axis=1)
 
-    def scores(self, b, x):
-        """Scores of the candidates x (m, 3), in chunks bounded in memory."""
-        step = max(1, _CHUNK_VALUES // max(b.shape[0], 1))
-        return np.concatenate([self(_albedos(b, x[s:s + step]))
+    def scores(self, q, x):
+        """Scores of the candidates x (m, 3) on ``quadratic(b)``, in chunks bounded in
+        memory."""
+        step = max(1, _CHUNK_VALUES // max(q.shape[1], 1))
+        return np.concatenate([self(_albedos(q, x[s:s + step]))
                                for s in range(0, len(x), step)])
 
 
-def resolve(b, prior, coarse_prior=None, starts=3, callback=None):
+def _subset(prior, q, limit):
+    """The prior and ``quadratic`` values on at most ``limit`` pixels (a regular stride in
+    raster order; for ``tv`` the pixels of a stride of the neighbour pairs)."""
+    if prior.kind != "tv":
+        return prior, q[:, ::-(-q.shape[1] // limit)]
+    i, j = prior.pairs
+    stride = -(-2 * len(i) // limit)
+    i, j = i[::stride], j[::stride]
+    count = np.arange(len(i))
+    return (Prior("tv", pairs=(count, count + len(i))),
+            q[:, np.concatenate([i, j])])
+
+
+def resolve(b, prior, coarse_prior=None, starts=3, callback=None, grid_pixels=4096,
+            pixels=65536):
     """GBR parameters (mu, nu, lambda > 0) minimising the prior on ``G b``, and its
     value; the ``starts`` best points of the grid, scored by ``coarse_prior`` (default
-    ``prior``), are refined."""
+    ``prior``) on at most ``grid_pixels`` pixels, are refined on at most ``pixels``."""
     from scipy import optimize
 
     base = canonical(b)
-    bc = apply(b, *base)
+    q = quadratic(apply(b, *base))
     grid = np.stack(np.meshgrid(_OFFSETS, _OFFSETS, _LOG_SCALES, indexing="ij"),
                     -1).reshape(-1, 3)
-    coarse = (coarse_prior or prior).scores(bc, grid)
+    coarse = _subset(coarse_prior or prior, q, grid_pixels)
+    coarse = coarse[0].scores(coarse[1], grid)
+    prior, q = _subset(prior, q, pixels)
     order = np.argsort(coarse)[:starts]
     h = np.array([_OFFSETS[1] - _OFFSETS[0], _OFFSETS[1] - _OFFSETS[0],
                   _LOG_SCALES[1] - _LOG_SCALES[0]])
     best = None
     for x0 in grid[order]:
         simplex = np.vstack([x0, x0 + np.diag(h)])
-        found = optimize.minimize(lambda x: float(prior.scores(bc, x[None])[0]), x0,
+        found = optimize.minimize(lambda x: float(prior(_albedos(q, x[None]))[0]), x0,
                                   method="Nelder-Mead",
                                   options={"xatol": 1e-6, "fatol": 1e-13, "maxiter": 3000,
                                            "initial_simplex": simplex})
@@ -164,3 +186,17 @@ def neighbour_pairs(mask):
     j = np.concatenate([index[:, 1:][right], index[1:][down]])
     return i, j
 
+
+
+def block_means(b, mask, size):
+    """Means of (n, 3) ``b`` over the size x size blocks wholly inside the mask, and the
+    mask of those blocks."""
+    if size == 1:
+        return b, mask
+    ny, nx = (mask.shape[0] // size) * size, (mask.shape[1] // size) * size
+    grid = np.zeros(mask.shape + (3,))
+    grid[mask] = b
+    shape = (ny // size, size, nx // size, size)
+    full = mask[:ny, :nx].reshape(shape).all(axis=(1, 3))
+    means = grid[:ny, :nx].reshape(shape + (3,)).mean(axis=(1, 3))
+    return means[full], full

@@ -91,6 +91,11 @@ def integrability_transform(b0, mask):
     return np.stack([p1, p2, p3], axis=1), residual
 
 
+def _lights(b, d):
+    """S (k, 3) minimising |B S^T - D| (normal equations: B has three columns)."""
+    return np.linalg.solve(b.T @ b, b.T @ d).T
+
+
 def gbr(b, a, c, g):
     return _gbr.apply(b, a, c, g)
 
@@ -176,16 +181,21 @@ class Uncalibrated(PhotometricStereoSolver):
                      measurements(images, mask), 0.0)
         u, s, vt = thin_svd(d)
         b0 = u[:, :3] * np.sqrt(s[:3])
-        p, residual = integrability_transform(b0, mask)
+        # Integrability and the prior on blocks of about 1/128 of the image: differences
+        # between neighbouring pixels of a large image are below the noise (the pixel
+        # differences of a 1024^2 scene at noise 0.005 gave 76 degrees of error).
+        size = max(1, round(max(mask.shape) / 128))
+        coarse_b0, coarse_mask = _gbr.block_means(b0, mask, size)
+        p, residual = integrability_transform(coarse_b0, coarse_mask)
         b1 = b0 @ p
         if np.median(b1[:, 2]) < 0:
-            b1 = -b1
-        pairs = _gbr.neighbour_pairs(mask) if self.params.prior == "tv" else None
+            b1, p = -b1, -p
+        pairs = _gbr.neighbour_pairs(coarse_mask) if self.params.prior == "tv" else None
         prior = _gbr.Prior(self.params.prior, self.params.bins, pairs)
         # The grid's entropy on a coarser histogram: smoother, 16x cheaper per candidate.
         coarse = (_gbr.Prior("entropy", max(self.params.bins // 4, 4))
                   if self.params.prior == "entropy" else None)
-        (a, c, g), value = _gbr.resolve(b1, prior, coarse)
+        (a, c, g), value = _gbr.resolve(coarse_b0 @ p, prior, coarse)
         b = gbr(b1, a, c, g)
         sign = 1.0 if np.median(b[:, 2]) >= 0 else -1.0
         b = sign * b
@@ -193,13 +203,13 @@ class Uncalibrated(PhotometricStereoSolver):
             concave = _gbr.orientation_statistic(b, mask) > 0
             flip = concave if self.params.orientation == "convex" else not concave
         else:
-            est = np.linalg.lstsq(b, d, rcond=None)[0].T
+            est = _lights(b, d)
             flip = np.sum(est[:, :2] * hint[:, :2]) < 0
         if flip:
             # (b1, b2, b3) -> (-b1, -b2, b3) = -G(0, 0, -1) b: every albedo unchanged.
             b = b * np.array([-1.0, -1.0, 1.0])
             g = -g
-        est_lights = np.linalg.lstsq(b, d, rcond=None)[0].T
+        est_lights = _lights(b, d)
         return result(b, mask, np.zeros_like(d, dtype=bool), d.shape[1],
                       {"lights": est_lights, "gbr": (a, c, g),
                        "integrability_residual": residual, "prior_value": value,
