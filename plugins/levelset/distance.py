@@ -6,11 +6,13 @@ from pathlib import Path
 
 import numpy as np
 from pydantic import TypeAdapter
-from scipy import ndimage
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
+from hjvision.lazy import lazy_module
 from hjvision.plugins.levelset.shapes import Shape, default_front, union_signed_distance
+
+ndimage = lazy_module("scipy.ndimage")
 
 
 def signed_distance_from_mask(inside: np.ndarray, grid: Grid) -> np.ndarray:

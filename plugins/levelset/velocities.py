@@ -10,10 +10,12 @@ References
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
+from hjvision.lazy import lazy_module
+
+ndimage = lazy_module("scipy.ndimage")
 
 
 def smooth(image: np.ndarray, sigma: float) -> np.ndarray:

@@ -33,9 +33,11 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import ndimage
 
 from hjvision.errors import InputError
+from hjvision.lazy import lazy_module
+
+ndimage = lazy_module("scipy.ndimage")
 
 
 def angular_errors(normals, gt_normals, region) -> np.ndarray:

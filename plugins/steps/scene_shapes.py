@@ -6,12 +6,14 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field
-from scipy import ndimage
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Params, Step
 from hjvision.plugins.levelset import Shape, union_signed_distance
+
+ndimage = lazy_module("scipy.ndimage")
 
 Size = Annotated[int, Field(ge=8, le=16384)]
 

@@ -30,11 +30,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import ndimage
 
 from hjvision.errors import InputError
+from hjvision.lazy import lazy_module
 from hjvision.plugins.schemes.characteristics.stencils import select, select_passes
 from hjvision.plugins.schemes.characteristics.sweep import ACTIVE, OUTSIDE, solve
+
+ndimage = lazy_module("scipy.ndimage")
 
 SCHEMES = ("sl_backward", "sl_forward", "upwind")
 # |b| at or below this fraction of its largest value on the mask: no equation

@@ -21,8 +21,11 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import scipy.sparse as sp
-from scipy import ndimage
+
+from hjvision.lazy import lazy_module
+
+sp = lazy_module("scipy.sparse")
+ndimage = lazy_module("scipy.ndimage")
 
 
 @dataclasses.dataclass

@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
-from scipy import fft
 
 from hjvision.errors import InputError
 from hjvision.kernels import jit
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Integrator, Params
 from hjvision.plugins.schemes.integration import IntegrationResult
+
+fft = lazy_module("scipy.fft")
 
 
 @jit

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
-from scipy import ndimage
 
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Integrator, Params
 from hjvision.plugins.schemes.integration import IntegrationResult
 from hjvision.plugins.schemes.integration.dct import check_gradients, edge_divergence
 from hjvision.plugins.schemes.integration.horn_brooks import jacobi
+
+ndimage = lazy_module("scipy.ndimage")
 
 
 class DurouCourteille(Integrator):

@@ -23,12 +23,14 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field
-from scipy import fft
 
 from hjvision.kernels import jit
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Integrator, Params
 from hjvision.plugins.schemes.integration import IntegrationResult
 from hjvision.plugins.schemes.integration.dct import _mask_and_centre, check_gradients
+
+fft = lazy_module("scipy.fft")
 
 
 @jit

@@ -26,10 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import Field
-from scipy import ndimage
 
 from hjvision.errors import InputError
 from hjvision.kernels import jit
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Integrator, Params
 from hjvision.plugins.schemes.integration import IntegrationResult
 from hjvision.plugins.schemes.integration._edges import (
@@ -38,6 +38,8 @@ from hjvision.plugins.schemes.integration._edges import (
     solve_weighted,
 )
 from hjvision.plugins.schemes.integration.dct import check_gradients, edge_divergence
+
+ndimage = lazy_module("scipy.ndimage")
 
 _HB_REFERENCES = (
     "B. K. P. Horn, M. J. Brooks, \"The variational approach to shape from shading\", "

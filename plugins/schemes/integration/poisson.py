@@ -23,15 +23,17 @@ import warnings
 from typing import Literal
 
 import numpy as np
-import scipy.sparse as sp
 from pydantic import Field
-from scipy import ndimage
 
 from hjvision.errors import ConvergenceWarning
 from hjvision.kernels import jit
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Integrator, Params
 from hjvision.plugins.schemes.integration import IntegrationResult
 from hjvision.plugins.schemes.integration.dct import check_gradients, edge_divergence
+
+sp = lazy_module("scipy.sparse")
+ndimage = lazy_module("scipy.ndimage")
 
 
 @jit

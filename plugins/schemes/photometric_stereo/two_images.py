@@ -28,11 +28,13 @@ import itertools
 
 import numpy as np
 from pydantic import Field
-from scipy import ndimage
 
 from hjvision.errors import InputError
+from hjvision.lazy import lazy_module
 from hjvision.plugin import Params, PhotometricStereoSolver
 from hjvision.plugins.schemes.photometric_stereo import PhotometricStereoResult
+
+ndimage = lazy_module("scipy.ndimage")
 
 
 class TwoImages(PhotometricStereoSolver):

@@ -1,0 +1,66 @@
+"""The quick commands register every plugin without numba, scipy or the viewer SDK.
+
+Their start-up times are measured by benchmarks/bench_cli.py; what keeps them short is
+asserted here: the plugin classes are defined without the libraries that only a run
+calls into (numba dispatchers are created on the first call, scipy modules imported on
+the first attribute use).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "examples" / "photometric_stereo_vase.yaml"
+HEAVY = ("numba", "llvmlite", "rerun", "scipy.ndimage", "scipy.sparse", "scipy.fft",
+         "scipy.optimize", "scipy.linalg")
+
+pytestmark = pytest.mark.slow
+
+
+def _modules(*argv: str) -> tuple[set[str], str]:
+    code = ("import json, sys\n"
+            "from hjvision.cli import main\n"
+            "try:\n"
+            f"    main({list(argv)!r})\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            "sys.stderr.write('\\nMODULES ' + json.dumps(sorted(sys.modules)))\n")
+    env = {**os.environ, "HJVISION_DISABLE_PLUGIN_AUTOLOAD": "1", "CI": "1"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=300)
+    head, _, tail = proc.stderr.rpartition("MODULES ")
+    return set(json.loads(tail)), proc.stdout + head
+
+
+@pytest.mark.parametrize("argv", [("plugins",), ("validate", str(CONFIG)), ("schema",)])
+def test_quick_commands_import_neither_numba_nor_scipy_nor_rerun(argv):
+    modules, output = _modules(*argv)
+    assert not {m for m in modules if m in HEAVY or m.split(".")[0] in HEAVY}
+    # and the command did its work: every kind of plugin was registered
+    if argv == ("plugins",):
+        assert {"sfs", "differential_ps", "segment", "poisson", "fast_sweeping"} \
+            <= {line.split()[1] for line in output.splitlines()[1:] if line.split()}
+
+
+def test_a_kernel_compiles_on_first_call_with_numba_imported_then():
+    code = ("import json, sys\n"
+            "from hjvision.plugins.schemes.integration import poisson\n"
+            "before = 'numba' in sys.modules\n"
+            "import numpy as np\n"
+            "a, _ = poisson.mask_laplacian(np.ones((4, 5), dtype=bool))\n"
+            "print(json.dumps([before, 'numba' in sys.modules, list(a.shape),\n"
+            "                  a.diagonal().tolist(), float(abs(a.sum(axis=1)).max())]))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    before, after, shape, diagonal, row_sum = json.loads(proc.stdout)
+    assert (before, after, shape, row_sum) == (False, True, [20, 20], 0.0)
+    # the graph Laplacian of a 4 x 5 grid: 2 at the corners, 3 on the edges, 4 inside
+    assert sorted(diagonal) == [2.0] * 4 + [3.0] * 10 + [4.0] * 6
