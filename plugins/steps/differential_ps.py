@@ -165,11 +165,14 @@ class DifferentialPS(Step):
                                   "third image under a light not coplanar with the two",
                              where="boundary")
         sep = self._separation(ctx, images, lights, mask, camera, grid)
-        result = differential_ps(
-            images, lights, mask, camera=camera, grid=grid,
-            boundary=boundary, method=p.method,
-            reflectance=ctx.registry.create("reflectance", p.reflectance),
-            separation=sep, shininess=p.shininess, tol=p.tol, max_sweeps=p.max_sweeps)
+        reflectance = ctx.registry.create("reflectance", p.reflectance)
+        # a bar of the sweep cap: it closes early when the sweeps settle
+        with ctx.progress(p.max_sweeps, f"differential_ps ({p.method})") as bar:
+            result = differential_ps(
+                images, lights, mask, camera=camera, grid=grid, boundary=boundary,
+                method=p.method, reflectance=reflectance, separation=sep,
+                shininess=p.shininess, tol=p.tol, max_sweeps=p.max_sweeps,
+                callback=lambda sweep, z, change: bar.advance())
         for key in METRICS:
             if key in result.diagnostics:
                 ctx.metric(key, result.diagnostics[key])

@@ -121,13 +121,6 @@ class ShapeFromShading(Step):
         image = images[k] if images.ndim == 3 else images
         rec = ctx.rec
 
-        def log(iteration, u, change):
-            if iteration % p.record_every == 0:
-                rec.set_time("iteration", sequence=int(iteration))
-                rec.log("/metrics/sfs.change", rr.Scalars(float(change)))
-                iterate = np.where(np.isfinite(u) & (np.abs(u) < 1e6), u, 0.0)
-                rec.log("/sfs/iterate", rr.DepthImage(iterate.astype(np.float32)))
-
         solver = ctx.registry.create("scheme", p.method, base=StationarySolver)
         # the default method with its default parameters (a resolved run config sets
         # every field, so compared by value): the perspective equation takes the
@@ -138,11 +131,22 @@ class ShapeFromShading(Step):
                                          base=StationarySolver)
         reflectance = ctx.registry.create("reflectance", p.reflectance)
         light = lights if perspective else light_matrix(lights)[k]
-        result = sfs(image, light, ctx.get("mask"), method=solver,
-                     boundary=self._boundary(ctx, perspective), camera=camera,
-                     reflectance=reflectance, grid=ctx.get("grid"), callback=log,
-                     brightest=(p.brightness_tolerance if p.boundary == "lions_rouy_tourin"
-                                else None), residual_every=p.record_every)
+        boundary = self._boundary(ctx, perspective)
+        # a bar of the iteration cap: it closes early when the change falls below tol
+        with ctx.progress(solver.params.max_iterations, f"sfs ({solver.name})") as bar:
+            def log(iteration, u, change):
+                bar.advance()
+                if iteration % p.record_every == 0:
+                    rec.set_time("iteration", sequence=int(iteration))
+                    rec.log("/metrics/sfs.change", rr.Scalars(float(change)))
+                    iterate = np.where(np.isfinite(u) & (np.abs(u) < 1e6), u, 0.0)
+                    rec.log("/sfs/iterate", rr.DepthImage(iterate.astype(np.float32)))
+
+            result = sfs(image, light, ctx.get("mask"), method=solver, boundary=boundary,
+                         camera=camera, reflectance=reflectance, grid=ctx.get("grid"),
+                         callback=log, residual_every=p.record_every,
+                         brightest=(p.brightness_tolerance
+                                    if p.boundary == "lions_rouy_tourin" else None))
         # the residual |H(x, grad u)| of the iterates (central differences), on the
         # same timeline as the change, after the solve: sfs evaluates it itself
         for k, top, mean in result.residuals:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import types
 
@@ -44,3 +45,54 @@ def test_step_lines_are_printed_once(monkeypatch, terminal, stdout_tty, lines):
         assert "(recording 2 ms)" in step_lines[0]
         assert step_lines[1].split()[1:] == ["1.50", "s"]
 
+
+
+class _CountingBar:
+    def __init__(self) -> None:
+        self.advanced = 0
+
+    def advance(self, n: int = 1) -> None:
+        self.advanced += n
+
+
+def _scene_with_bars(**params):
+    from hjvision.registry import get_registry
+    from hjvision.testing import run_context
+
+    ctx = run_context()
+    ctx.artifacts.update(
+        get_registry().create("step", {"use": "scene.synthetic", **params}).run(ctx))
+    bars = []
+
+    @contextlib.contextmanager
+    def bar(total, description):
+        counting = _CountingBar()
+        bars.append((total, description, counting))
+        yield counting
+
+    ctx.progress = bar
+    return ctx, bars
+
+
+def _run_step(ctx, spec):
+    from hjvision.registry import get_registry
+
+    return get_registry().create("step", spec).run(ctx)
+
+
+def test_the_sfs_step_advances_its_bar_once_per_iteration():
+    ctx, bars = _scene_with_bars(surface="sphere", shape=[33, 33], lights={
+        "use": "directional", "directions": [[0.1, 0.0, 1.0]]})
+    _run_step(ctx, {"use": "sfs", "method": {"use": "fast_sweeping",
+                                             "max_iterations": 500}})
+    assert [(total, text) for total, text, _ in bars] == [(500, "sfs (fast_sweeping)")]
+    assert ctx.metrics["sfs.converged"]
+    assert bars[0][2].advanced == ctx.metrics["sfs.iterations"] > 1
+
+
+def test_the_differential_ps_step_advances_its_bar_once_per_sweep():
+    ctx, bars = _scene_with_bars(surface="sphere", shape=[33, 33])
+    _run_step(ctx, {"use": "differential_ps", "max_sweeps": 300})
+    [(total, text, bar)] = bars
+    assert total == 300 and text.startswith("differential_ps (")
+    assert bar.advanced == ctx.metrics["sweeps"] > 1
