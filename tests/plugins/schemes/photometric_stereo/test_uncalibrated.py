@@ -212,3 +212,20 @@ def test_fewer_than_four_images_exit_2_from_the_command_line(tmp_path):
     assert result.returncode == 2, result.stderr
     assert "at least 4" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_large_image_integrability_on_blocks():
+    """At 192 x 192 (blocks of 2 x 2 pixels for integrability and the prior) the noisy
+    bumps stay within 2x least squares; pixel differences alone fail on large images
+    (1024^2: 76 degrees before the blocks, 0.425 after, least squares 0.425)."""
+    lights = ring()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc = render_scene("bumps", (192, 192), Lambert(albedo=0.8),
+                          lights=Directional(directions=lights.tolist()), noise=0.005, seed=2)
+    mask = sc.mask & (sc.images.min(0) > 0.01)
+    calibrated = mean_angle(hjvision.photometric_stereo(sc.images, lights, mask).normals,
+                            sc.normals, mask)
+    out = hjvision.photometric_stereo(sc.images, lights, mask, method="uncalibrated")
+    assert 0.3 < calibrated < 0.5
+    assert mean_angle(out.normals, sc.normals, mask) < 1.1 * calibrated
