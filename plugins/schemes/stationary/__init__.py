@@ -256,8 +256,9 @@ def sfs(image, light, mask=None, *, method=None, boundary=None, camera=None,
         raise InputError(f"method {solver.name!r} cannot solve the "
                          f"{type(equation).__name__} equation (it takes "
                          f"{', '.join(solver.forms)})",
-                         hint="use semi_lagrangian for a perspective camera, fast_sweeping "
-                              "(lax_friedrichs) or semi_lagrangian for an oblique light")
+                         hint="use semi_lagrangian or fast_sweeping for a perspective "
+                              "camera, fast_sweeping (lax_friedrichs) or semi_lagrangian "
+                              "for an oblique light")
     if perspective and boundary is None:
         fixed = np.zeros_like(mask)
         values = np.zeros(I.shape)

@@ -42,6 +42,88 @@ def _lf_cycle(u, c, free, dx, dy, ax, ay):
     return change
 
 
+def _lf_perspective_cycle(v, c, table, free, domain, vmax, dx, dy, focal, ax, ay):
+    """Four Gauss-Seidel sweeps of Lax-Friedrichs sweeping (Kao-Osher-Qian) for
+    W(grad v) - E(v) = 0 (perspective.py); the sup-norm change. A template: ``E(c,
+    table, i, j, v) -> (E(v), -E'(v))`` is the equation's ``e_kernel``.
+
+    The node's value solves (a_x/dx + a_y/dy) v - E(v) = a_x (v_e + v_w) / (2 dx) +
+    a_y (v_n + v_s) / (2 dy) - W(central gradient), whose left side increases with v
+    (E decreases): safeguarded Newton (bisection where a step leaves the bracket). No
+    boundary data (state constraints): a neighbour outside the mask is the linear
+    extrapolation through the node from the opposite one, so the stencil becomes
+    one-sided there and reads only the mask. The iterate starts at v_max and only
+    decreases."""
+    rows, cols = v.shape
+    change = 0.0
+    for s_ in range(4):
+        for ki in range(rows):
+            i = ki if s_ == 0 or s_ == 3 else rows - 1 - ki
+            for kj in range(cols):
+                j = kj if s_ < 2 else cols - 1 - kj
+                if not free[i, j]:
+                    continue
+                v0 = v[i, j]
+                east = j + 1 < cols and domain[i, j + 1]
+                west = j > 0 and domain[i, j - 1]
+                north = i > 0 and domain[i - 1, j]
+                south = i + 1 < rows and domain[i + 1, j]
+                ve = v[i, j + 1] if east else v0
+                vw = v[i, j - 1] if west else v0
+                if east and not west and j > 0:
+                    vw = 2.0 * v0 - ve
+                elif west and not east and j + 1 < cols:
+                    ve = 2.0 * v0 - vw
+                vn = v[i - 1, j] if north else v0
+                vs = v[i + 1, j] if south else v0
+                if north and not south and i + 1 < rows:
+                    vs = 2.0 * v0 - vn
+                elif south and not north and i > 0:
+                    vn = 2.0 * v0 - vs
+                p = (ve - vw) / (2.0 * dx)
+                q = (vn - vs) / (2.0 * dy)
+                g3 = 1.0 + c[1, i, j] * p + c[2, i, j] * q
+                w = np.sqrt(focal * focal * (p * p + q * q) + g3 * g3)
+                a = ax[i, j]
+                b = ay[i, j]
+                slope = a / dx + b / dy
+                rhs = a * (ve + vw) / (2.0 * dx) + b * (vn + vs) / (2.0 * dy) - w
+                # the root lies below v0 iff phi(v0) > 0 (phi increasing); else no change
+                e, de = E(c, table, i, j, v0)  # noqa: F821
+                phi = slope * v0 - e - rhs
+                if not phi > 0.0:
+                    continue
+                hi = v0
+                lo = v0 - phi / slope - 1.0
+                x = v0 - phi / (slope + de)
+                for _ in range(100):
+                    e, de = E(c, table, i, j, lo)  # noqa: F821
+                    if slope * lo - e - rhs <= 0.0:
+                        break
+                    lo -= 2.0 * (v0 - lo)
+                # Newton kept inside the bracket, bisection where it leaves it (E may be
+                # a table, piecewise linear)
+                for _ in range(100):
+                    if not lo < x < hi:
+                        x = 0.5 * (lo + hi)
+                    e, de = E(c, table, i, j, x)  # noqa: F821
+                    phi = slope * x - e - rhs
+                    if phi > 0.0:
+                        hi = x
+                    else:
+                        lo = x
+                    step = phi / (slope + de)
+                    x -= step
+                    if abs(step) <= 1e-15 * (1.0 + abs(x)) or hi - lo <= 1e-15 * (1.0 + abs(x)):
+                        break
+                new = min(x, vmax[i, j])
+                if new < v0:
+                    v[i, j] = new
+                    if v0 - new > change:
+                        change = v0 - new
+    return change
+
+
 class FastSweeping(StationarySolver):
     """Fast sweeping: Godunov for the eikonal, Lax-Friedrichs for any Hamiltonian.
 
@@ -71,7 +153,7 @@ class FastSweeping(StationarySolver):
         "C. Y. Kao, S. Osher, J. Qian, Lax-Friedrichs sweeping scheme for static "
         "Hamilton-Jacobi equations, J. Comput. Phys. 196, 2004",
     )
-    forms = ("eikonal", "hamiltonian")
+    forms = ("eikonal", "hamiltonian", "perspective_hamiltonian")
 
     class Params(StationarySolver.Params):
         update: Literal["auto", "godunov", "lax_friedrichs"] = Field(
@@ -88,6 +170,8 @@ class FastSweeping(StationarySolver):
 
     def solve(self, problem, *, callback=None):
         grid, eq = problem.grid, problem.equation
+        if "perspective_hamiltonian" in eq.forms:
+            return self._solve_perspective(problem, callback)
         update = self.params.update
         if update == "auto":
             update = "godunov" if "eikonal" in eq.forms else "lax_friedrichs"
@@ -111,5 +195,29 @@ class FastSweeping(StationarySolver):
             def cycle(v):
                 return kernel(v, c, free, grid.dx, grid.dy, ax, ay)
         result = self._iterate(cycle, u, problem, callback)
+        result.u = finish(result.u, problem.mask)
+        return result
+
+    def _solve_perspective(self, problem, callback):
+        # log-depth v from its upper bound down (perspective.py); fixed nodes keep data
+        if self.params.update == "godunov":
+            raise InputError("the Godunov update solves the eikonal only",
+                             hint="use update: lax_friedrichs (or auto) for a perspective "
+                                  "camera")
+        grid, eq = problem.grid, problem.equation
+        vmax = np.ascontiguousarray(eq.upper_bound())
+        v = np.where(problem.mask, vmax, np.inf)
+        v[problem.fixed] = problem.values[problem.fixed]
+        free = np.ascontiguousarray(problem.free)
+        domain = np.ascontiguousarray(problem.mask)
+        c = eq.coefficients()
+        table = np.ascontiguousarray(eq.table())
+        ax, ay = eq.bounds()
+        kernel = specialize(_lf_perspective_cycle, E=eq.e_kernel())
+
+        def cycle(w):
+            return kernel(w, c, table, free, domain, vmax, grid.dx, grid.dy, eq.focal, ax, ay)
+
+        result = self._iterate(cycle, v, problem, callback)
         result.u = finish(result.u, problem.mask)
         return result

@@ -38,6 +38,10 @@ I = g(Q / W) Q^2 exp(-2 v). Where g increases, W = E(v) = Q / g^-1(I exp(2 v) / 
 again decreasing in v: the same scheme with this E, g^-1 tabulated from the model's own
 ``radiance`` (:class:`ModelPerspective`), and v_max = ln(Q sqrt(g(1) / I)).
 
+Lax-Friedrichs sweeping (fast_sweeping.py, Kao-Osher-Qian) solves the
+same W(grad v) = E(v) with the dissipation a_x = sqrt(f^2 + x^2) >= |dW/dv_x|, one-sided
+stencils at the mask's edge: first order, about twice the semi-Lagrangian error.
+
 References
 ----------
 .. [1] E. Prados, O. Faugeras, "Shape from shading: a well-posed problem?", IEEE
@@ -68,7 +72,7 @@ class LambertPerspective(SfSEquation):
     """I W(grad v) - Q^3 exp(-2 v) = 0: Lambert, pinhole camera, point light at the
     optical centre with 1/r^2 fall-off, v = ln(depth)."""
 
-    forms: ClassVar[tuple[str, ...]] = ("perspective_control",)
+    forms: ClassVar[tuple[str, ...]] = ("perspective_control", "perspective_hamiltonian")
     control_set = "disc"
 
     def __init__(self, image: np.ndarray, x: np.ndarray, y: np.ndarray, focal: float):
@@ -87,6 +91,14 @@ class LambertPerspective(SfSEquation):
         """v_max = ln(Q / sqrt(I)): the log-depth if the surface faced the light."""
         image = np.where(np.isfinite(self.image) & (self.image > 0), self.image, 1.0)
         return np.log(self.q / np.sqrt(image))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per node a_x >= |dW/dv_x|, a_y >= |dW/dv_y| for every gradient: with
+        b = (f grad v, 1 + x . grad v), dW/dv_x = (f, x) . (f v_x, b_3) / |b|, at most
+        sqrt(f^2 + x^2) by Cauchy-Schwarz (the dissipation of Lax-Friedrichs sweeping)."""
+        f2 = self.focal * self.focal
+        return (np.ascontiguousarray(np.sqrt(f2 + self.x**2)),
+                np.ascontiguousarray(np.sqrt(f2 + self.y**2)))
 
     def residual(self, p, q, v=None) -> np.ndarray:
         f = self.focal

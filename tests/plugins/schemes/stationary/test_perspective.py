@@ -12,12 +12,13 @@ from .sfs_cases import orders, perspective_scene
 SIZES = (33, 65, 129)
 
 
-def _errors(surface, disc, sizes=SIZES, **params):
+def _errors(surface, disc, sizes=SIZES, method="semi_lagrangian", **params):
     out = []
     for n in sizes:
         camera, light, sc, mask = perspective_scene(surface, n, disc)
-        result = hjvision.sfs(sc.images[0], light, mask, camera=camera, **params)
-        assert result.converged and result.method == "semi_lagrangian"
+        result = hjvision.sfs(sc.images[0], light, mask, camera=camera, method=method,
+                              **params)
+        assert result.converged and result.method == method
         assert np.isfinite(result.depth[mask]).all() and np.isnan(result.depth[~mask]).all()
         e = np.abs(result.depth - sc.depth)[mask]
         out.append((e.mean(), e.max(), np.ptp(sc.depth[mask])))
@@ -64,10 +65,40 @@ def test_intensity_of_the_light_divides_the_image():
     assert np.nanmax(np.abs(a.depth - b.depth)) < 1e-12
 
 
-def test_only_the_semi_lagrangian_scheme_takes_it():
+def test_only_the_semi_lagrangian_and_lax_friedrichs_schemes_take_it():
     camera, light, sc, mask = perspective_scene("sphere", 17)
     with pytest.raises(InputError, match="cannot solve"):
-        hjvision.sfs(sc.images[0], light, mask, camera=camera, method="fast_sweeping")
+        hjvision.sfs(sc.images[0], light, mask, camera=camera, method="fast_marching")
+    with pytest.raises(InputError, match="cannot solve") as info:
+        hjvision.sfs(sc.images[0], light, mask, camera=camera, method="fast_sweeping",
+                     update="godunov")
+    assert "fast_sweeping for a perspective" in info.value.hint
+
+
+@pytest.mark.parametrize("surface,reference,semi_lagrangian", [
+    ("sphere", [4.998e-2, 2.273e-2, 1.188e-2], [2.756e-2, 1.089e-2, 5.807e-3]),
+    ("vase", [4.646e-2, 2.432e-2, 1.278e-2], [2.195e-2, 1.007e-2, 5.025e-3]),
+])
+def test_lax_friedrichs_sweeping_first_order_without_boundary_data(surface, reference,
+                                                                    semi_lagrangian):
+    # Kao-Osher-Qian on the whole object, state constraints by one-sided stencils at the
+    # silhouette: order about 1, 1.7-2.5x the semi-Lagrangian error (its dissipation
+    # a = sqrt(1 + x^2) is the bound over every gradient, also where grad v ~ 0)
+    err = _errors(surface, None, method="fast_sweeping")
+    assert err[:, 0] == pytest.approx(reference, rel=0.01)
+    assert np.all(orders(err[:, 0]) > 0.9)
+    ratio = err[:, 0] / np.array(semi_lagrangian)
+    assert np.all((ratio > 1.5) & (ratio < 2.6))
+
+
+def test_lax_friedrichs_sweeping_on_the_cap_is_first_order_from_far():
+    # the cap inside the sphere: the error is the dissipation's, largest at the ring
+    # (the centre is exact); the orders rise toward 1 (0.40, 0.68, 0.77, 0.83 from 33^2
+    # to 513^2): pre-asymptotic, from the dissipation constant a ~ 1 where |H_p| ~ 0
+    err = _errors("sphere", 0.15, sizes=(65, 129, 257), method="fast_sweeping")
+    assert err[:, 0] == pytest.approx([8.416e-3, 5.258e-3, 3.075e-3], rel=0.01)
+    k = orders(err[:, 0])
+    assert k[0] > 0.6 and k[1] > k[0]
 
 
 def test_callback_sees_the_depth_and_bad_boundary_is_refused():
@@ -150,6 +181,24 @@ def test_other_models_first_order_without_boundary_data(model, surface, right, l
     assert np.all(orders(own) > 0.85)
     # the mismatch does not converge: at 129^2 Lambert is 10-20x worse
     assert as_lambert[-1] > 10 * own[-1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["oren_nayar", "blinn_phong"])
+def test_other_models_by_lax_friedrichs_sweeping(model):
+    # the table of g^-1 through the same sweeps; the vase touches the image's edge,
+    # where the stencil mirrors (a one-sided stencil there drifts without end)
+    reflectance = MODELS[model]()
+    for surface in ("sphere", "vase"):
+        err = []
+        for n in SIZES:
+            camera, light, sc, mask = perspective_scene(surface, n, reflectance=reflectance)
+            r = hjvision.sfs(sc.images[0], light, mask, camera=camera, reflectance=reflectance,
+                             method="fast_sweeping")
+            assert r.converged and np.isfinite(r.depth[mask]).all()
+            err.append(np.abs(r.depth - sc.depth)[mask].mean())
+        assert np.all(orders(err) > 0.8), (surface, err)
+        assert err[-1] < 2e-2
 
 
 def test_perspective_refusals_name_the_fix():
