@@ -23,7 +23,11 @@ class Segment(Step):
     one, the image spans [0, 1] along its longer side); ``gt_mask``, when a scene step
     provides one, is the ground truth of ``p_err_rel``, ``p_err_1`` and ``dice``.
     ``front_mask`` reads the initial front from a file (.npy or image, nonzero
-    inside). A run that does not converge keeps its results and warns. Recording, on
+    inside). It runs on the sparse field unless ``sparse_field: false`` or an option
+    only the full grid has (a scheme other than llf, extrapolated borders, the narrow
+    band, reinitialisation) asks for the full grid; :func:`hjvision.segment` itself
+    defaults to the full grid. A run that does not converge keeps its results and
+    warns. Recording, on
     the timeline ``iteration``: ``/levelset/front`` every ``log_every`` iterations,
     ``/levelset/phi`` (an image a frame) every ``phi_every``, both at the start and the
     end; ``/metrics/segment.E_inf`` and ``/metrics/segment.E_1`` per iteration; the final
@@ -94,7 +98,8 @@ class Segment(Step):
         cfl: float = Field(0.5, gt=0, description="CFL number dt (a_x/dx + a_y/dy), at most "
                                                   "the scheme's stable bound.")
         scheme: PluginSpec = plugin_field("scheme", "llf", base=HJScheme,
-                                          description="HJ scheme making each time step.")
+                                          description="HJ scheme making each time step "
+                                                      "(other than llf: on the full grid).")
         boundary: Literal["neumann", "extrapolate"] = Field(
             "neumann", description="Ghost cells at the image border: mirrored (neumann) or "
                                    "linearly extrapolated.")
@@ -105,10 +110,13 @@ class Segment(Step):
                                                       "few nodes, see the docs).")
         tile: int = Field(32, ge=4, le=4096, description="Tile side of the narrow band, in "
                                                          "nodes.")
-        sparse_field: bool = Field(False, description="Advance only the nodes next to the "
-                                                       "front and rebuild distance layers "
-                                                       "around them each step (Whitaker's "
-                                                       "sparse field: work ~ front length).")
+        sparse_field: bool | None = Field(
+            None, description="Advance only the nodes next to the front and rebuild "
+                              "distance layers around them each step (Whitaker's sparse "
+                              "field: work ~ front length). Default (unset): the sparse "
+                              "field, unless scheme is not llf, boundary not neumann, "
+                              "narrow_band or reinitialize is set (then the full grid); "
+                              "false: the full grid.")
         curvature: float = Field(0.0, ge=0, le=1e6, description="Weight of the curvature "
                                                                 "term (sparse field only).")
         reinitialize: int = Field(0, ge=0, le=10_000_000,
@@ -141,7 +149,21 @@ class Segment(Step):
             raise InputError("M1 and M2 are parameters of velocity c2, not c1",
                              hint="set velocity: c2, or remove M1 and M2")
 
-    def arguments(self, shape) -> dict:
+    def sparse_field(self, scheme_name: str) -> bool:
+        """Whether the run is on the sparse field: ``sparse_field`` when set, else yes
+        unless something only the full grid does is asked for.
+
+        The default because it is the more exact of the two where they differ (the
+        full grid's v stops being a distance away from the front; docs/segmentation.md,
+        "Sparse field") and its work follows the front, not the image.
+        """
+        p = self.params
+        if p.sparse_field is not None:
+            return p.sparse_field
+        return (scheme_name == "llf" and p.boundary == "neumann" and not p.narrow_band
+                and not p.reinitialize)
+
+    def arguments(self, shape, scheme_name: str = "llf") -> dict:
         """The keyword arguments of :func:`hjvision.segment` from the params."""
         p = self.params
         front = p.front
@@ -149,8 +171,9 @@ class Segment(Step):
             front = load_mask_file(p.front_mask, shape)
         keep = ("velocity", "mu", "M1", "M2", "sigma", "direction", "edge_scale", "extended",
                 "interpolation", "cfl", "boundary", "stopping", "tol", "max_iterations",
-                "narrow_band", "tile", "sparse_field", "curvature", "layers", "reinitialize")
-        return {"front": front, **{k: getattr(p, k) for k in keep}}
+                "narrow_band", "tile", "curvature", "layers", "reinitialize")
+        return {"front": front, "sparse_field": self.sparse_field(scheme_name),
+                **{k: getattr(p, k) for k in keep}}
 
     def run(self, ctx):
         images = np.asarray(ctx.get("images"))
@@ -175,7 +198,7 @@ class Segment(Step):
                                   phi=n == 0 or _every(n, p.phi_every))
 
             result = segment(image, grid=grid, scheme=scheme, truth=truth,
-                             callback=callback, **self.arguments(grid.shape))
+                             callback=callback, **self.arguments(grid.shape, scheme.name))
         if not result.converged:
             ctx.warn(result.message())
         if recording:

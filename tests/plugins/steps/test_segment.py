@@ -29,17 +29,35 @@ def _config(tmp_path, segment=None, scene=None):
                       {"use": "segment", "sigma": 0.0, "front": START, **(segment or {})}]}
 
 
-def test_step_gives_the_library_result(tmp_path):
+@pytest.mark.parametrize("solver", [{}, {"sparse_field": False}])
+def test_step_gives_the_library_result(tmp_path, solver):
+    """By default the step runs on the sparse field; ``sparse_field: false`` pins the
+    full grid, the default of the library function."""
     params = {"extended": True, "mu": 2.0, "tol": 0.2}
-    result = run_pipeline(_config(tmp_path, params), write=False)
+    result = run_pipeline(_config(tmp_path, {**params, **solver}), write=False)
     images, grid, gt = SceneShapes(shape=(52, 52)).generate()
-    direct = segment(images[0], START, grid=grid, sigma=0.0, truth=gt, **params)
+    direct = segment(images[0], START, grid=grid, sigma=0.0, truth=gt,
+                     sparse_field=solver.get("sparse_field", True), **params)
     np.testing.assert_array_equal(result.artifacts["levelset"], direct.levelset)
     np.testing.assert_array_equal(result.artifacts["segmentation"], direct.segmentation)
     for name in ("iterations", "converged", "dt", "E_inf", "E_1", "p_err_rel", "dice"):
         assert result.metrics[f"segment.{name}"] == direct.metrics[name], name
     assert type(result.metrics["segment.iterations"]) is int
     assert type(result.metrics["segment.converged"]) is bool
+
+
+@pytest.mark.parametrize(("params", "sparse"), [
+    ({}, True), ({"scheme": {"use": "llf"}}, True), ({"sparse_field": False}, False),
+    ({"scheme": {"use": "weno5"}}, False), ({"boundary": "extrapolate"}, False),
+    ({"narrow_band": True}, False), ({"reinitialize": 10}, False),
+    ({"sparse_field": True, "curvature": 0.01}, True),
+])
+def test_default_solver_is_the_sparse_field_unless_a_full_grid_option_is_set(params,
+                                                                             sparse):
+    step = Segment(front=START, **params)
+    scheme = params.get("scheme", {"use": "llf"})["use"]
+    assert step.sparse_field(scheme) is sparse
+    assert step.arguments((52, 52), scheme)["sparse_field"] is sparse
 
 
 def test_front_mask_file_is_the_front(tmp_path):
@@ -51,7 +69,8 @@ def test_front_mask_file_is_the_front(tmp_path):
                                 "max_iterations": 5})
     with pytest.warns(UserWarning, match="did not converge"):
         result = run_pipeline(config, write=False)
-    direct = segment(images[0], inside, grid=grid, sigma=0.0, max_iterations=5)
+    direct = segment(images[0], inside, grid=grid, sigma=0.0, max_iterations=5,
+                     sparse_field=True)
     np.testing.assert_array_equal(result.artifacts["levelset"], direct.levelset)
     np.save(tmp_path / "empty.npy", np.zeros((52, 52), bool))
     with pytest.raises(InputError, match="empty"):
