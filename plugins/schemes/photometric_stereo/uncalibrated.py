@@ -74,6 +74,16 @@ def integrability_transform(b0, mask):
     _, s, vt = np.linalg.svd(system, full_matrices=False)
     x = vt[-1]
     residual = float(s[-1] / s[0])
+    # Huber-like reweighting: the equations across an albedo edge (where the central
+    # differences mix two albedos) are outliers; at 3x the median residual the Gaussian
+    # noise keeps weight 1. On three albedo regions at noise 0 it takes the error of
+    # every prior from 0.15-0.35 to 0.004-0.19 degrees.
+    for _ in range(5):
+        r = np.abs(system @ x)
+        w = 1.0 / np.maximum(r, max(3.0 * float(np.median(r)), 1e-12 * float(r.max()),
+                                    1e-300))
+        _, s, vt = np.linalg.svd(system * np.sqrt(w)[:, None], full_matrices=False)
+        x = vt[-1]
 
     def vector(m):  # minors (12, 13, 23) of columns (u, v) -> u x v
         return np.array([m[2], -m[1], m[0]])
@@ -190,7 +200,7 @@ class Uncalibrated(PhotometricStereoSolver):
         b1 = b0 @ p
         if np.median(b1[:, 2]) < 0:
             b1, p = -b1, -p
-        pairs = _gbr.neighbour_pairs(coarse_mask) if self.params.prior == "tv" else None
+        pairs = _gbr.neighbour_pairs(coarse_mask, (4,)) if self.params.prior == "tv" else None
         prior = _gbr.Prior(self.params.prior, self.params.bins, pairs)
         # The grid's entropy on a coarser histogram: smoother, 16x cheaper per candidate.
         coarse = (_gbr.Prior("entropy", max(self.params.bins // 4, 4))

@@ -4,7 +4,7 @@ convex/concave flip, piecewise-constant albedo, bad input.
 
 Scenes: 64 x 64, 8 lights 30 degrees off the axis, the pixels lit by every light. At
 noise 0 least squares is exact, so "2x" means nothing there: the bounds are absolute
-(the central differences of the integrability step leave 0.14 degrees on peaks).
+(the central differences of the integrability step leave 0.11 degrees on peaks).
 """
 
 from __future__ import annotations
@@ -107,11 +107,12 @@ def test_within_twice_the_calibrated_error_at_noise_0_005(surface):
 
 
 # Measured (degrees, noise 0 / 0.005; least squares 0 / 0.42, 0.41, 0.43):
-# variance bumps 0.021 / 0.427, sphere 0.000 / 0.484, peaks 0.137 / 0.493;
-# entropy 0.178 / 0.428, 0.094 / 0.485, 0.362 / 0.498; tv 0.022 / 0.468, 0.000 / 0.797,
-# 0.133 / 0.566. Entropy is flat at noise 0 while the albedo spreads less than a bin of
-# its histogram (1/256 of [0, 3]): where the search stops on that plateau is rounding.
-NOISE_FREE = {"variance": 0.16, "entropy": 0.4, "tv": 0.16}
+# variance bumps 0.023 / 0.427, sphere 0.000 / 0.478, peaks 0.109 / 0.497;
+# entropy 0.152 / 0.429, 0.120 / 0.480, 0.133 / 0.503; tv 0.022 / 0.427, 0.000 / 0.466,
+# 0.106 / 0.489. Entropy is flat at noise 0 while the albedo spreads less than a bin of
+# its histogram (1/256 of [0, 3]): where the search stops on that plateau is rounding
+# (0.08-0.36 degrees over the versions of this code).
+NOISE_FREE = {"variance": 0.13, "entropy": 0.4, "tv": 0.13}
 
 
 @pytest.mark.parametrize("prior", ["variance", "entropy", "tv"])
@@ -150,7 +151,7 @@ def test_peaks_convex_concave_flip():
     assert np.allclose(concave.diagnostics["lights"], convex.diagnostics["lights"] * flip,
                        atol=1e-12)
     assert convex.diagnostics["flipped"] != concave.diagnostics["flipped"]
-    assert error < 0.16 and mean_angle(concave.normals, normals, mask) > 30.0
+    assert error < 0.13 and mean_angle(concave.normals, normals, mask) > 30.0
     # Approximate lights (10 degrees off, say) decide the flip too.
     rough = lights + 0.15 * np.random.default_rng(0).standard_normal(lights.shape)
     hinted = hjvision.photometric_stereo(images, rough, mask, method="uncalibrated",
@@ -162,15 +163,15 @@ def test_peaks_convex_concave_flip():
 
 
 # Three albedo regions (0.8, 0.6, 0.45), measured (degrees, noise 0 / 0.005):
-# bumps: least squares 0 / 0.568, variance 8.88 / 8.72, entropy 0.164 / 0.606,
-# tv 0.152 / 0.707; peaks: 0 / 0.574, 4.41 / 4.51, 0.194 / 0.654, 0.192 / 0.701;
-# sphere: 0 / 0.532, 13.5 / 13.3, 0.350 / 1.268, 0.188 / 1.886.
+# bumps: least squares 0 / 0.568, variance 8.84 / 8.65, entropy 0.083 / 0.597,
+# tv 0.017 / 0.624; peaks: 0 / 0.574, 4.32 / 4.44, 0.093 / 0.603, 0.062 / 0.591;
+# sphere: 0 / 0.532, 13.4 / 13.3, 0.194 / 1.255, 0.004 / 1.222.
 @pytest.mark.parametrize("prior", ["entropy", "tv"])
 @pytest.mark.parametrize("surface", ["bumps", "peaks"])
 def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(surface,
                                                                              prior):
     _, error, _ = solved(surface, 0.0, prior, True)
-    assert error < 0.25
+    assert error < 0.15
     _, error, calibrated = solved(surface, 0.005, prior, True)
     assert 0.5 < calibrated < 0.6
     assert error < 2.0 * calibrated
@@ -179,8 +180,8 @@ def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(sur
 @pytest.mark.parametrize("surface", ["bumps", "sphere", "peaks"])
 def test_piecewise_constant_albedo_biases_minimal_variance(surface):
     """Minimal variance bends the shape to even the albedo out (4-13 degrees). On the
-    noisy sphere (1 492 pixels, a third of them in the low-albedo stripe and disc) entropy
-    and tv are not within 2x of least squares (1.27, 1.89 against 2 x 0.532), only far
+    noisy sphere (1 492 pixels, a third of them in the darker stripe and disc) entropy
+    and tv are not within 2x of least squares (1.26, 1.22 against 2 x 0.532), only far
     better than variance: the noise of the albedo, which the GBR scales, moves the
     minimum of both criteria by more than the shading does."""
     variance = solved(surface, 0.005, "variance", True)[1]
