@@ -25,3 +25,4 @@ steps:
     tol: 0.1                          # per unit time: |v_t| on the front
     cfl: 0.5
     scheme: {use: llf}
+    sparse_field: false               # the full grid: the solver of the published table

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from hjvision.plugins.levelset.sparse_field import SparseField
 from hjvision.plugins.steps.scene_shapes import SceneShapes
 
 START = [{"type": "circle", "center": (0.0, 0.0), "radius": 0.25}]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _rhombus(n, **params):
@@ -41,11 +44,79 @@ def test_rhombus_with_c_ends_as_with_c_tilde(n):
     """The sparse field keeps v a distance near the front, which is what c~ does on the
     full grid: with c it ends on c~'s mask; the full grid with c lets v steepen and
     differs at the four vertices (8 nodes at 102, 202 and 402 nodes, measured)."""
-    full, sparse, _ = _rhombus(n, extended=False)
+    full, sparse, gt = _rhombus(n, extended=False)
     _, sparse_tilde, _ = _rhombus(n, extended=True)
     assert sparse.converged
     np.testing.assert_array_equal(sparse.segmentation, sparse_tilde.segmentation)
-    assert np.count_nonzero(sparse.segmentation != full.segmentation) <= 8
+    differ = sparse.segmentation != full.segmentation
+    # the two nodes at each vertex just inside the tip's edge nodes: c = 1 there (their
+    # four neighbours are inside), yet on the full grid llf's viscosity, fed by the
+    # steep v of the edge nodes beside them (-17 h to -19 h), holds them outside
+    assert np.count_nonzero(differ) == 8
+    assert np.all(sparse.segmentation[differ] & gt[differ] & ~full.segmentation[differ])
+    rows, cols = np.nonzero(differ)
+    mid = (n - 1) / 2
+    assert np.all(np.minimum(np.abs(rows - mid), np.abs(cols - mid)) == 0.5)
+
+
+def test_a_flat_front_moves_exactly_on_the_sparse_field_and_lags_on_the_full_grid():
+    """The shapes example's start on a flat image (c = 1): a square of half side 1.9 in
+    [-2, 2]^2 shrinks by t. After 200 steps the sparse field holds the exact nodes; the
+    full grid (llf) is a row behind on every side: outside the front its v is flat
+    from the mirrored border on (the exact v keeps the front's slope for 0.1 = 6.4
+    nodes), and llf's viscosity carries that kink to the front within ~150 steps.
+    Reinitialised every 5 steps the full grid is exact again."""
+    grid = Grid.from_bounds((256, 256), x=(-2, 2), y=(-2, 2))
+    X, Y = grid.mesh()
+    front = [{"type": "rectangle", "center": (0.0, 0.0), "half_size": (1.9, 1.9)}]
+    flat = np.full(grid.shape, 0.5)
+    runs = {name: segment(flat, front, grid=grid, direction="shrink", mu=4.0,
+                          extended=True, max_iterations=200, tol=1e-300, **params)
+            for name, params in (("full", {}), ("sparse", {"sparse_field": True}),
+                                 ("reinit", {"reinitialize": 5}))}
+    t = 200 * runs["full"].dt
+    exact = (np.abs(X) < 1.9 - t) & (np.abs(Y) < 1.9 - t)
+    assert np.count_nonzero(exact) == 142**2
+    np.testing.assert_array_equal(runs["sparse"].segmentation, exact)
+    np.testing.assert_array_equal(runs["reinit"].segmentation, exact)
+    assert np.all(runs["full"].segmentation >= exact)
+    assert np.count_nonzero(runs["full"].segmentation) == 144**2 - 4  # corners rounded
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("extended", "count", "nearest"), [(True, 32, 2.0),
+                                                          (False, 99, np.sqrt(2))])
+def test_shapes_example_masks_differ_on_the_rim_of_the_edges(extended, count, nearest):
+    """examples/segment_shapes.yaml (shrinking onto blurred, noisy edges): the nodes
+    that differ from the full grid all lie outside the shapes, 2 (sqrt(2) with c) to 3
+    nodes from them,
+    on the rim of the ring (1 to 3 nodes wide) where the front stops on c1 > 0. The
+    sparse field's front gets there sooner (exact on flat parts, see above) and stops
+    earlier: with c~ 572 iterations against 640, Dice 0.9338 against 0.9347; run to
+    the full grid's 640 iterations its Dice is 0.9352."""
+    import yaml
+
+    from hjvision.pipeline import run_pipeline
+
+    config = yaml.safe_load((ROOT / "examples" / "segment_shapes.yaml").read_text())
+    params = dict(config["steps"][1])
+    for key in ("use", "scheme"):
+        params.pop(key)
+    config["steps"] = config["steps"][:1]
+    scene = run_pipeline(config, write=False).artifacts
+    gt = scene["gt_mask"]
+    front = params.pop("front")
+    params["extended"] = extended
+    full, sparse = (segment(scene["images"][0], front, grid=scene["grid"], truth=gt,
+                            sparse_field=flag, **params) for flag in (False, True))
+    differ = full.segmentation != sparse.segmentation
+    assert np.count_nonzero(differ) == count
+    assert not np.any(differ & gt)
+    from scipy import ndimage
+
+    away = ndimage.distance_transform_edt(~gt)[differ]
+    assert away.min() == pytest.approx(nearest) and away.max() <= 3
+    assert sparse.iterations < full.iterations
 
 
 def test_diagonal_front_moves_at_its_speed():
