@@ -6,7 +6,16 @@ this machine at this moment. The best of ``REPEAT`` runs is the least disturbed 
 table gives it, its ratio to the floor and the time above the floor. The target is
 0.5 s per command on an idle machine (``load_average`` says how idle it was). Also
 recorded: which heavy packages each command imports (find where their time goes with
-``python -X importtime -c "from hjvision.registry import get_registry; get_registry()"``).
+``python -X importtime -c "from hjvision.cli import main; main(['plugins'])" 2>&1 |
+sort -t'|' -k2 -n | tail -40``). What is left once none is imported: numpy, pydantic
+(building the Params models of every plugin) and the plugin modules themselves.
+
+Bytecode: timed as installed, with the compiled modules cached (a wheel install
+compiles them, a source checkout on its first run). The commands write and read it
+under ``PYCACHE`` (outside the tree, one warm-up run each) whatever
+``PYTHONDONTWRITEBYTECODE`` says. ``no_bytecode_s`` is the best of ``REPEAT_COLD`` runs
+with that variable set and no cache of hjvision's modules: every start then compiles
+all of them (about 350) again.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,10 +33,13 @@ from _common import print_table, write_results
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 REPEAT = 7
+REPEAT_COLD = 3
+PYCACHE = Path(tempfile.gettempdir()) / "hjvision-bench-cli-pycache"
 TARGET_S = 0.5
 CONFIG = ROOT / "examples" / "photometric_stereo_vase.yaml"
-HEAVY = ("rerun", "numba", "scipy.ndimage", "skimage", "dask", "distributed", "cv2",
-         "rich", "pyamg", "scipy.optimize")
+HEAVY = ("rerun", "numba", "llvmlite", "scipy.ndimage", "scipy.sparse", "scipy.fft",
+         "scipy.linalg", "scipy.optimize", "skimage", "dask", "distributed", "cv2", "rich",
+         "pyamg")
 
 
 def commands() -> dict[str, list[str]]:
@@ -40,15 +53,22 @@ def commands() -> dict[str, list[str]]:
     }
 
 
-def _env() -> dict[str, str]:
+def _env(cached: bool = True) -> dict[str, str]:
     # no third-party plugins: the built-ins' start-up, not what else is installed
-    return {**os.environ, "HJVISION_DISABLE_PLUGIN_AUTOLOAD": "1", "CI": "1"}
+    env = {**os.environ, "HJVISION_DISABLE_PLUGIN_AUTOLOAD": "1", "CI": "1"}
+    env.pop("PYTHONPYCACHEPREFIX", None)
+    if cached:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(PYCACHE)
+    else:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
 
 
-def _once(argv: list[str]) -> float:
+def _once(argv: list[str], cached: bool = True) -> float:
     t0 = time.perf_counter()
     subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=_env(), cwd=ROOT)
+                   env=_env(cached), cwd=ROOT)
     return time.perf_counter() - t0
 
 
@@ -68,20 +88,28 @@ def heavy_imports(argv: list[str]) -> list[str]:
 def main() -> dict:
     cases = commands()
     times: dict[str, list[float]] = {name: [] for name in cases}
+    cold: dict[str, list[float]] = {name: [] for name in cases}
+    for argv in cases.values():  # warm-up: compiles the bytecode into PYCACHE
+        _once(argv)
     for _ in range(REPEAT):  # interleaved: each round sees the same load
         for name, argv in cases.items():
             times[name].append(_once(argv))
+    for _ in range(REPEAT_COLD):
+        for name, argv in cases.items():
+            cold[name].append(_once(argv, cached=False))
     floor = min(times["python -c pass"])
     rows = []
     for name, argv in cases.items():
         best = min(times[name])
         rows.append({"command": name, "best_s": best, "median_s": sorted(times[name])[REPEAT // 2],
                      "vs_floor": best / floor, "above_floor_s": best - floor,
-                     "under_target": best < TARGET_S,
+                     "under_target": best < TARGET_S, "no_bytecode_s": min(cold[name]),
                      "heavy_imports": ", ".join(heavy_imports(argv)) or "-"})
     print_table(rows, ["command", "best_s", "median_s", "vs_floor", "above_floor_s",
-                       "under_target", "heavy_imports"])
-    payload = {"repeat": REPEAT, "target_s": TARGET_S, "floor_s": floor, "rows": rows}
+                       "under_target", "no_bytecode_s", "heavy_imports"])
+    payload = {"repeat": REPEAT, "repeat_no_bytecode": REPEAT_COLD, "target_s": TARGET_S,
+               "floor_s": floor, "bytecode": f"cached under {PYCACHE} (warmed up once)",
+               "rows": rows}
     write_results("cli", payload)
     return payload
 
