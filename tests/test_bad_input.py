@@ -6,6 +6,7 @@ folder left behind.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import cv2
@@ -115,3 +116,71 @@ def test_non_finite_pixels_are_excluded_counted_and_warned(tmp_path):
     normals = np.load(tmp_path / "o" / "normals.npy")
     assert np.isnan(normals[2, 3]).all() and np.isnan(normals[0, 0]).all()
     assert np.isfinite(normals).all(axis=-1).sum() == 34
+
+
+def bump_normals(n=16):
+    t = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(t, -t)
+    u = 3.0 * np.exp(-2 * (X**2 + Y**2))
+    p, q = np.gradient(u, axis=1), -np.gradient(u, axis=0)
+    normals = np.stack([-p, -q, np.ones_like(p)], -1)
+    return normals / np.linalg.norm(normals, axis=-1, keepdims=True)
+
+
+def normal_map_run(tmp_path, normals, name, **options):
+    np.save(tmp_path / f"{name}.npy", normals)
+    out = tmp_path / name
+    config = tmp_path / f"{name}.yaml"
+    config.write_text(yaml.safe_dump({"version": 1, "name": name, "output": str(out), "steps": [
+        {"use": "scene.normals", "path": str(tmp_path / f"{name}.npy"), **options},
+        {"use": "integrate"}]}))
+    return run_cli("run", str(config), "--no-record"), out
+
+
+def test_nonunit_and_zero_normals_are_counted_renormalised_or_excluded_and_warned(tmp_path):
+    unit = bump_normals()
+    bad = unit.copy()
+    bad[3, 4:11] *= 1.25   # 7 non-unit normals, same directions
+    bad[8, 2:5] = 0.0      # 3 zero vectors
+    reference, ref_out = normal_map_run(tmp_path, np.where(bad == 0, np.nan, unit), "ref")
+    assert reference.returncode == 0, reference.stderr
+    np.save(tmp_path / "mask.npy", np.ones((16, 16), np.uint8))
+    for action, pixels in (("renormalize", 16 * 16 - 3), ("exclude", 16 * 16 - 10)):
+        # Without a mask zero vectors are the map's background: counted, not warned
+        # about; inside a given mask they are warned about.
+        masked = {"mask": str(tmp_path / "mask.npy")} if action == "exclude" else {}
+        proc, out = normal_map_run(tmp_path, bad, action, nonunit=action, **masked)
+        assert proc.returncode == 0, proc.stderr
+        assert "warning:" in proc.stderr and "7 non-unit normals" in proc.stderr
+        assert ("3 zero" in proc.stderr) == bool(masked), proc.stderr
+        assert ("renormalised" if action == "renormalize" else "left out") in proc.stderr
+        metrics = json.loads((out / "metrics.json").read_text())["metrics"]
+        assert metrics["scene.normals.zero_normals"] == 3
+        assert metrics["scene.normals.nonunit_normals"] == 7
+        assert metrics["scene.normals.pixels"] == pixels
+        depth = np.load(out / "depth.npy")
+        assert np.isnan(depth[8, 2:5]).all() and np.isfinite(depth).sum() == pixels
+        if action == "renormalize":  # the directions were right: the same depth
+            np.testing.assert_allclose(depth, np.load(ref_out / "depth.npy"), atol=1e-6)
+        else:
+            assert np.isnan(depth[3, 4:11]).all()
+
+
+@pytest.mark.parametrize("case, message, fix", [
+    ("nonunit", "7 normals are not unit vectors", "nonunit: renormalize"),
+    ("all zero", "no usable normal is left", "check the file"),
+])
+def test_unusable_normal_maps_exit_2_with_the_fix_and_write_nothing(tmp_path, case, message,
+                                                                     fix):
+    normals = bump_normals()
+    if case == "nonunit":
+        normals[3, 4:11] *= 1.25
+        options = {"nonunit": "error"}
+    else:
+        normals[:] = 0.0
+        options = {}
+    proc, out = normal_map_run(tmp_path, normals, "bad", **options)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert message in proc.stderr and fix in proc.stderr, proc.stderr
+    assert not out.exists()
