@@ -107,11 +107,11 @@ def test_within_twice_the_calibrated_error_at_noise_0_005(surface):
 
 
 # Measured (degrees, noise 0 / 0.005; least squares 0 / 0.42, 0.41, 0.43):
-# variance bumps 0.023 / 0.427, sphere 0.000 / 0.478, peaks 0.109 / 0.497;
-# entropy 0.152 / 0.429, 0.120 / 0.480, 0.133 / 0.503; tv 0.022 / 0.427, 0.000 / 0.466,
-# 0.106 / 0.489. Entropy is flat at noise 0 while the albedo spreads less than a bin of
+# variance bumps 0.023 / 0.428, sphere 0.000 / 0.481, peaks 0.114 / 0.501;
+# entropy 0.145 / 0.429, 0.027 / 0.485, 0.089 / 0.505; tv 0.022 / 0.428, 0.000 / 0.469,
+# 0.111 / 0.493. Entropy is flat at noise 0 while the albedo spreads less than a bin of
 # its histogram (1/256 of [0, 3]): where the search stops on that plateau is rounding
-# (0.08-0.36 degrees over the versions of this code).
+# (0.03-0.36 degrees over the versions of this code).
 NOISE_FREE = {"variance": 0.13, "entropy": 0.4, "tv": 0.13}
 
 
@@ -163,15 +163,16 @@ def test_peaks_convex_concave_flip():
 
 
 # Three albedo regions (0.8, 0.6, 0.45), measured (degrees, noise 0 / 0.005):
-# bumps: least squares 0 / 0.568, variance 8.84 / 8.65, entropy 0.083 / 0.597,
-# tv 0.017 / 0.624; peaks: 0 / 0.574, 4.32 / 4.44, 0.093 / 0.603, 0.062 / 0.591;
-# sphere: 0 / 0.532, 13.4 / 13.3, 0.194 / 1.255, 0.004 / 1.222.
-@pytest.mark.parametrize("prior", ["entropy", "tv"])
-@pytest.mark.parametrize("surface", ["bumps", "peaks"])
-def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(surface,
-                                                                             prior):
+# bumps: least squares 0 / 0.568, variance 8.85 / 8.81, entropy 0.092 / 0.576,
+# tv 0.032 / 0.587; peaks: 0 / 0.574, 4.30 / 4.37, 0.093 / 0.646, 0.103 / 0.657;
+# sphere: 0 / 0.532, 13.4 / 13.9, 0.195 / 0.821, 0.002 / 1.284 (tv: see below).
+@pytest.mark.parametrize("prior, surface", [("entropy", "bumps"), ("entropy", "sphere"),
+                                            ("entropy", "peaks"), ("tv", "bumps"),
+                                            ("tv", "peaks")])
+def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(prior,
+                                                                             surface):
     _, error, _ = solved(surface, 0.0, prior, True)
-    assert error < 0.15
+    assert error < 0.25
     _, error, calibrated = solved(surface, 0.005, prior, True)
     assert 0.5 < calibrated < 0.6
     assert error < 2.0 * calibrated
@@ -179,11 +180,12 @@ def test_piecewise_constant_albedo_entropy_and_tv_within_twice_least_squares(sur
 
 @pytest.mark.parametrize("surface", ["bumps", "sphere", "peaks"])
 def test_piecewise_constant_albedo_biases_minimal_variance(surface):
-    """Minimal variance bends the shape to even the albedo out (4-13 degrees). On the
-    noisy sphere (1 492 pixels, a third of them in the darker stripe and disc) entropy
-    and tv are not within 2x of least squares (1.26, 1.22 against 2 x 0.532), only far
-    better than variance: the noise of the albedo, which the GBR scales, moves the
-    minimum of both criteria by more than the shading does."""
+    """Minimal variance bends the shape to even the albedo out (4-14 degrees). On the
+    noisy sphere (1 492 pixels, a third of them in the darker stripe and disc) tv is not
+    within 2x of least squares (1.28 against 2 x 0.532), only far better than variance:
+    the integrability step leaves 0.75 degrees there (the best GBR's error) and the noise
+    of the albedo, which the GBR scales, moves the minimum of the total variation by
+    more than the shading does."""
     variance = solved(surface, 0.005, "variance", True)[1]
     assert variance > 4.0
     for prior in ("entropy", "tv"):
