@@ -20,10 +20,11 @@ At every size the solvers get the same image, the same speed and the same initia
   below 0.02 (ITK's examples) or 5000 iterations.
 
 Reported per row: iterations, total time, time per iteration, Dice against the exact
-mask, the ratios to SimpleITK's times, and the time per iteration per front node (the
-nodes with a 4-neighbour on the other side of the final front, 2x its length in
-nodes): constant when the work follows the front, as it should, and growing with the
-area on the full grid. Writes benchmarks/results/segment.json.
+mask, the nodes of the mask missed and the nodes added outside it (which side of the
+edge the front stopped on), the ratios to SimpleITK's times, and the time per
+iteration per front node (the nodes with a 4-neighbour on the other side of the final
+front, 2x its length in nodes): constant when the work follows the front, as it
+should, and growing with the area on the full grid. Writes benchmarks/results/segment.json.
 Run: ``.venv/bin/python benchmarks/bench_segment.py [--sizes 512,1024,2048]``.
 """
 
@@ -85,7 +86,11 @@ def row(method, n, iterations, converged, total, seg, gt):
     return {"method": method, "size": n, "iterations": iterations, "converged": converged,
             "total_s": total, "per_iteration_ms": 1e3 * total / max(iterations, 1),
             "dice": dice(seg, gt), "front_nodes": front_nodes(seg),
-            "p_err_rel": abs(int(seg.sum()) - int(gt.sum())) / int(gt.sum())}
+            "p_err_rel": abs(int(seg.sum()) - int(gt.sum())) / int(gt.sum()),
+            # which side of the edge the front stopped on: Dice counts a node missing
+            # inside as more than one added outside (2(E - k)/(2E - k) < 2E/(2E + k))
+            "nodes_inside_missed": int(np.count_nonzero(gt & ~seg)),
+            "nodes_outside_added": int(np.count_nonzero(seg & ~gt))}
 
 
 def run_ours(image, grid, gt, label, **params):
@@ -167,7 +172,8 @@ def main(argv=None) -> dict:
     print("segmentation of the rhombus (expansion), same speed and initial front per size")
     print_table(rows, ["size", "method", "iterations", "converged", "total_s",
                        "per_iteration_ms", "total_vs_itk", "per_iteration_vs_itk", "dice",
-                       "us_per_iteration_per_front_node", "nodes_differing_from_itk",
+                       "us_per_iteration_per_front_node", "nodes_inside_missed",
+                       "nodes_outside_added", "nodes_differing_from_itk",
                        "nodes_differing_from_sparse_field_c"])
     payload = {"sizes": args.sizes, "sigma": SIGMA, "mu": MU, "tol": TOL, "cfl": CFL,
                "rows": rows, "peak_rss_mb": peak_rss_mb(), "machine_at_start": start,
