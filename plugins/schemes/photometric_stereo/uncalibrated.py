@@ -8,7 +8,9 @@
    i.e. ``b3 d_y b1 - b1 d_y b3 = b3 d_x b2 - b2 d_x b3``. With ``B = B0 P``
    this is linear in the 2 x 2 minors of P taken from its columns (3, 2) and (3, 1),
    i.e. in the cross products ``c1 = P3 x P2`` and ``c2 = P3 x P1``: one equation per
-   pixel, solved by the smallest right singular vector. P3 follows as ``c1 x c2`` and
+   pixel (divided by |b|^2, so that every albedo weighs alike), solved by the smallest
+   right singular vector and reweighted (Huber) against the equations that straddle an
+   albedo edge; on large images on block means. P3 follows as ``c1 x c2`` and
    P1, P2 up to multiples of P3: what is left is the generalized bas-relief group
    (Belhumeur et al. 1999), ``b -> (b1 + a b3, b2 + c b3, g b3)``.
 3. The GBR parameters (a, c, g), g > 0, minimise an albedo prior (module ``_gbr``):
@@ -116,8 +118,8 @@ def gbr(b, a, c, g):
 class Uncalibrated(PhotometricStereoSolver):
     """Normals, albedo and lights without the lights: SVD, integrability, GBR resolved.
 
-    The lights argument is only checked for its shape (one row per image) and is
-    otherwise ignored.
+    The lights argument is read only with ``orientation="lights"`` (approximate
+    directions that decide the convex/concave flip); otherwise it is ignored.
 
     References
     ----------
@@ -161,7 +163,7 @@ class Uncalibrated(PhotometricStereoSolver):
             "variance", description="How the GBR is resolved: variance, the albedo is "
             "uniform; entropy, the albedo takes few values (Alldrin et al.); tv, the "
             "albedo is piecewise constant (minimal total variation, after Queau et al.).")
-        bins: int = Field(256, ge=16, le=4096, description="Histogram bins of the albedo "
+        bins: int = Field(256, ge=4, le=4096, description="Histogram bins of the albedo "
                           "entropy (albedo / its mean on [0, 3]; a quarter of them on "
                           "the coarse grid).")
         orientation: Literal["convex", "concave", "lights"] = Field(
@@ -203,7 +205,11 @@ class Uncalibrated(PhotometricStereoSolver):
         b1 = b0 @ p
         if np.median(b1[:, 2]) < 0:
             b1, p = -b1, -p
-        pairs = _gbr.neighbour_pairs(coarse_mask, (4,)) if self.params.prior == "tv" else None
+        pairs = None
+        if self.params.prior == "tv":
+            pairs = _gbr.neighbour_pairs(coarse_mask, (4,))
+            if pairs[0].size == 0:  # a mask too thin for pairs 4 apart
+                pairs = _gbr.neighbour_pairs(coarse_mask, (1,))
         prior = _gbr.Prior(self.params.prior, self.params.bins, pairs)
         # The grid's entropy on a coarser histogram: smoother, 16x cheaper per candidate.
         coarse = (_gbr.Prior("entropy", max(self.params.bins // 4, 4))
