@@ -10,6 +10,18 @@ Three scenes, every one with attached shadows left out pixel by pixel:
   sphere of 14884 mask pixels in a 140 x 140 image (aim: <= 3x a plain lstsq). Almost
   every pixel has its own set of usable lights: the ``normal_equations`` path.
 
+- ``robust`` (``--only robust``): ``l1`` and ``sbl`` on the 1 Mpx x 12 scene with sparse
+  outliers added (2 % of the lit measurements raised by 0.2-0.6 like highlights, 2 % set to
+  0 like cast shadows, then noise 0.005 on the lit ones) against ``least_squares`` in the same child (aim: <= 10x), and the
+  accuracy each reaches beside an IRLS run to convergence (``l1`` with 2000 iterations,
+  tol 1e-12, on every 8th pixel in each direction).
+- ``scene_load`` (``--only scene_load``): ``scene.load`` on 96 16-bit RGB 612 x 512 PNGs
+  (DiLiGenT's size) against reading the same files with ``cv2.imread`` alone (aim: <=
+  1.5x), peak memory over the loaded array (aim: < 2x).
+
+``--only NAME[,NAME]`` runs those sections only and replaces them in the stored
+``results/ps.json``, keeping the others (each section has its own ``load_average``).
+
 Baselines, measured in the same child process: ``plain`` is Woodham without the shadow
 rule, one pseudo-inverse applied to the mask pixels with a numpy matrix product (gathering
 them with ``images[:, mask]`` when the mask is not the whole image, as a user would) plus
@@ -107,8 +119,133 @@ def case(name: str, repeat: int) -> dict:
             "peak_rss_solve_mb": solve_peak_mb, "solve_extra_mb": solve_peak_mb - inputs_mb}
 
 
-def main() -> dict:
-    load_start = [round(x, 2) for x in os.getloadavg()]
+def outlier_scene(side: int):
+    """The 1mpx_12 scene cut to side x side, with sparse highlights and cast shadows."""
+    images, lights, mask, truth = scene("1mpx_12")
+    images, mask, truth = (images[:, :side, :side].copy(), mask[:side, :side].copy(),
+                           truth[:side, :side])
+    rng = np.random.default_rng(0)
+    lit = images > 0
+    u = rng.random(images.shape)
+    images = np.where(lit & (u < 0.02), images + rng.uniform(0.2, 0.6, images.shape), images)
+    images = np.where(lit & (u > 0.98), 0.0, images)
+    images = np.where(images > 0, images + 0.005 * rng.standard_normal(images.shape), 0.0)
+    return images, lights, mask, truth
+
+
+def robust_case(side: int) -> dict:
+    from hjvision.registry import get_registry
+
+    images, lights, mask, truth = outlier_scene(side)
+    registry = get_registry()
+    sub = np.zeros_like(mask)
+    sub[::8, ::8] = True
+
+    def errors(normals, region):
+        d = np.clip(np.einsum("hwc,hwc->hw", normals, truth), -1, 1)[region]
+        e = np.degrees(np.arccos(d))
+        return float(np.mean(e)), float(np.median(e))
+
+    rows = []
+    for spec, repeat in (({"use": "least_squares"}, 3), ({"use": "l1"}, 1),
+                         ({"use": "sbl"}, 1),
+                         ({"use": "l1", "max_iterations": 2000, "tol": 1e-12}, 0)):
+        solver = registry.create("scheme", spec)
+        solver.solve(images[:, :8, :8], lights, mask[:8, :8])  # compile
+        region = sub if repeat == 0 else mask
+        reset_peak_rss()
+        inputs_mb = peak_rss_mb()
+        out = []
+        best, _ = timeit(lambda s=solver, r=region, o=out: o.append(s.solve(images, lights, r)),
+                         max(repeat, 1), warmup=0)
+        result = out[-1]
+        rows.append({"method": spec["use"], "params": spec, "pixels": int(region.sum()),
+                     "best_s": best, "iterations": result.diagnostics.get("iterations"),
+                     "mean_deg": errors(result.normals, region)[0],
+                     "median_deg": errors(result.normals, region)[1],
+                     "mean_deg_on_subsample": errors(result.normals, sub)[0],
+                     "solve_extra_mb": peak_rss_mb() - inputs_mb})
+    ls = rows[0]["best_s"]
+    converged = rows[-1]["mean_deg_on_subsample"]
+    for row in rows:
+        row["ratio_to_least_squares"] = row["best_s"] / ls
+        row["mean_deg_over_converged_irls"] = row["mean_deg_on_subsample"] / converged
+    rows[-1]["ratio_to_least_squares"] = None  # a subsample: not comparable in time
+    return {"side": side, "images": int(lights.shape[0]),
+            "load_average": [round(x, 2) for x in os.getloadavg()], "rows": rows}
+
+
+def robust_rows(side: int = 1024) -> dict:
+    section, peak = isolated(robust_case, side)
+    section["peak_rss_case_mb"] = peak
+    print(f"robust PS on {side}x{side} x {section['images']} images with outliers; "
+          "least_squares in the same child; the converged IRLS on every 8th pixel")
+    print_table(section["rows"], ["method", "pixels", "best_s", "ratio_to_least_squares",
+                                  "iterations", "mean_deg", "median_deg",
+                                  "mean_deg_over_converged_irls", "solve_extra_mb"])
+    return section
+
+
+def scene_load_case(folder: str, k: int) -> dict:
+    import glob
+    import time
+
+    import cv2
+
+    files = sorted(glob.glob(os.path.join(folder, "*.png")))
+
+    def cv2_alone():
+        for path in files:
+            cv2.imread(path, cv2.IMREAD_UNCHANGED)
+
+    floor_best, floor_median = timeit(cv2_alone, 3)
+    from hjvision.plugins.scenes.datasets import load_photometric
+
+    load_photometric(folder, images="*.png")  # warm the page cache and the imports
+    reset_peak_rss()
+    inputs_mb = peak_rss_mb()
+    held = []
+    start = time.perf_counter()
+    held.append(load_photometric(folder, images="*.png"))
+    first = time.perf_counter() - start
+    array_mb = held[0].images.nbytes / 2**20
+    peak_mb = peak_rss_mb() - inputs_mb
+    best, median = timeit(lambda: load_photometric(folder, images="*.png"), 2, warmup=0)
+    best = min(best, first)
+    return {"images": k, "shape": list(held[0].images.shape),
+            "best_s": best, "median_s": median, "cv2_best_s": floor_best,
+            "cv2_median_s": floor_median, "ratio_to_cv2_best": best / floor_best,
+            "loaded_array_mb": array_mb, "peak_over_inputs_mb": peak_mb,
+            "peak_over_array": peak_mb / array_mb,
+            "load_average": [round(x, 2) for x in os.getloadavg()]}
+
+
+def scene_load_rows(k: int = 96, shape=(512, 612)) -> dict:
+    import tempfile
+
+    import cv2
+
+    with tempfile.TemporaryDirectory() as folder:
+        rng = np.random.default_rng(0)
+        y, x = np.mgrid[0:shape[0], 0:shape[1]]
+        base = 0.5 + 0.4 * np.sin(x / 40.0)[..., None] * np.cos(y / 55.0)[..., None]
+        for i in range(k):
+            image = base * (0.6 + 0.4 * np.cos(i / 7.0 + np.array([0.0, 0.3, 0.6])))
+            image = image + 0.01 * rng.standard_normal(image.shape)
+            coded = np.clip(np.rint(image * 65535), 0, 65535).astype(np.uint16)
+            assert cv2.imwrite(os.path.join(folder, f"{i:03d}.png"), coded)
+        directions = _ring(k, 30.0)
+        np.savetxt(os.path.join(folder, "lights.txt"), directions)
+        section, peak = isolated(scene_load_case, folder, k)
+    section["peak_rss_case_mb"] = peak
+    print(f"scene.load (load_photometric) on {k} 16-bit RGB PNGs of {shape[1]}x{shape[0]} "
+          "against cv2.imread alone")
+    print_table([section], ["images", "best_s", "cv2_best_s", "ratio_to_cv2_best",
+                            "loaded_array_mb", "peak_over_inputs_mb", "peak_over_array"])
+    return section
+
+
+def least_squares_rows() -> list[dict]:
     isolated(case, "96x15k", 1)  # compile the numba kernels once (cached on disk)
     isolated(case, "1mpx_12", 1)
     rows = []
@@ -122,13 +259,45 @@ def main() -> dict:
                        "light_groups", "best_s", "plain_best_s", "lstsq_best_s",
                        "ratio_to_plain_best", "ratio_to_lstsq_best", "max_error_deg",
                        "solve_extra_mb"])
-    payload = {"load_average_start": load_start, "least_squares": rows,
-               "aims": {"least_squares_1mpx_12_s_max": 0.5,
-                        "least_squares_96x15k_ratio_to_lstsq_max": 3.0}}
+    return rows
+
+
+SECTIONS = {"least_squares": least_squares_rows, "robust": robust_rows,
+            "scene_load": scene_load_rows}
+AIMS = {"least_squares_1mpx_12_s_max": 0.5, "least_squares_96x15k_ratio_to_lstsq_max": 3.0,
+        "robust_ratio_to_least_squares_max": 10.0, "scene_load_ratio_to_cv2_max": 1.5,
+        "scene_load_peak_over_array_max": 2.0}
+
+
+def main(only: tuple[str, ...] = tuple(SECTIONS)) -> dict:
+    import json
+
+    from _common import RESULTS
+
+    load_start = [round(x, 2) for x in os.getloadavg()]
+    payload = {}
+    stored = RESULTS / "ps.json"
+    if set(only) != set(SECTIONS) and stored.exists():
+        kept = json.loads(stored.read_text())
+        payload = {key: value for key, value in kept.items()
+                   if key not in ("benchmark", "date", "machine")}
+        payload.setdefault("load_average_start_by_section", {}).setdefault(
+            "least_squares", payload.get("load_average_start"))
+    for name in only:
+        payload[name] = SECTIONS[name]()
+        payload.setdefault("load_average_start_by_section", {})[name] = load_start
+    if "least_squares" in only:
+        payload["load_average_start"] = load_start
+    payload["aims"] = AIMS
     path = write_results("ps", payload)
     print(f"wrote {path}")
     return payload
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) > 2 and sys.argv[1] == "--only":
+        main(tuple(sys.argv[2].split(",")))
+    else:
+        main()
