@@ -5,9 +5,9 @@
 # minimal albedo variance (prior: variance; entropy and tv are the alternatives); the
 # convex/concave flip by `orientation: convex`. evaluate reports the angular error, the
 # estimated lights' errors and the residual GBR (mu, nu, lambda; 0, 0, 1 is exact).
-# Measured: mean / median angular error 0.427 / 0.399 degrees (calibrated least squares
-# on the same images, method {use: least_squares}: 0.422 / 0.394), lights 0.065 degrees
-# off on average, residual GBR (0.0003, -0.0011, 0.9999).
+# Measured: mean / median angular error 0.428 / 0.400 degrees (calibrated least squares
+# on the same images, method {use: least_squares}: 0.422 / 0.394), lights 0.072 degrees
+# off on average, residual GBR (0.0003, -0.0012, 0.9999).
 version: 1
 name: ps-uncalibrated-bumps
 output: runs/ps-uncalibrated-bumps

@@ -32,10 +32,10 @@ def test_uncalibrated_within_twice_least_squares_and_the_gbr_resolved(monkeypatc
     error = m["evaluate.normals.mean_angular_error_deg"]
     reference = calibrated["evaluate.normals.mean_angular_error_deg"]
     assert 0.3 < reference < 0.5  # noise 0.005 on 8 images: measured 0.422
-    assert error < 2 * reference  # measured 0.427
+    assert error < 2 * reference  # measured 0.428
     assert abs(m["evaluate.lights.gbr_mu"]) < 0.015 and abs(m["evaluate.lights.gbr_nu"]) < 0.015
     assert abs(m["evaluate.lights.gbr_lambda"] - 1) < 0.02
-    assert m["evaluate.lights.mean_angular_error_deg"] < 0.5  # measured 0.065
+    assert m["evaluate.lights.mean_angular_error_deg"] < 0.5  # measured 0.072
 
 
 def test_robust_methods_beat_least_squares_on_the_shadowed_scene(monkeypatch):
