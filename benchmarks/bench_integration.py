@@ -10,6 +10,19 @@
   surface of ``integration_table.py``, each beside ``poisson`` timed in the same child:
   time ratio, RMSE in pixels, reweightings.
 
+- ``frankot_chellappa`` (periodic, the default) on n x n grids against the numpy
+  ``fft2`` + ``ifft2`` pair of one array of the same size (the issue's floor; aim <= 1.5),
+  and against scipy.fft's ``rfft2`` + ``irfft2`` pair, the transforms the method calls.
+- ``horn_brooks`` per Jacobi sweep (the difference of 400 and 200 capped sweeps, so the
+  setup cancels) against a bandwidth floor: one numpy pass that reads two float64 arrays
+  and writes one (``np.add(z, rhs, out=new)``, 24 bytes per pixel; a sweep moves at least
+  that: it reads z and the right-hand side and writes the new iterate), and the
+  ``np.copyto`` rate in GB/s.
+
+``--only NAME[,NAME]`` (dct, poisson, frankot_chellappa, horn_brooks, discontinuity)
+runs those sections only and replaces them in the stored ``results/integration.json``,
+keeping the others (each section's start load in ``load_average_start_by_section``).
+
 Each case runs in a forked child (``_common.isolated``); its peak RSS is measured from
 the moment its inputs exist (``rss_inputs_mb``), so the difference is the method's own.
 """
@@ -110,8 +123,11 @@ def discontinuity_case(n: int, method: str, params: dict, repeat: int) -> dict:
             "peak_rss_mb": peak_rss_mb()}
 
 
-DISCONTINUITY_CASES = (("edge_preserving", {}, 3), ("bilateral", {}, 3),
-                       ("bilateral", {"init": "least_squares"}, 1))
+# bilateral from the least-squares start needs about one reweighting per pixel of the
+# crack (512 at 1024^2): integration_table.py measures it at 256^2 instead.
+DISCONTINUITY_CASES = (("edge_preserving", {}, 3), ("bilateral", {}, 1))
+FC_SIZES = (256, 512, 1024, 2048)
+HB_SIZES = (256, 512, 1024)
 
 
 def discontinuity_rows(n: int = 1024) -> list[dict]:
@@ -124,12 +140,75 @@ def discontinuity_rows(n: int = 1024) -> list[dict]:
     return rows
 
 
-def main() -> dict:
-    load_start = [round(x, 2) for x in os.getloadavg()]
+def fc_case(n: int, repeat: int) -> dict:
+    from scipy import fft
+
+    from hjvision.grid import Grid
+    from hjvision.plugins.schemes.integration.frankot_chellappa import FrankotChellappa
+
+    grid = Grid.from_bounds((n, n))
+    p, q = surface(grid)
+    mask = np.ones(grid.shape, bool)
+    integrator = FrankotChellappa()
+    x = np.random.default_rng(0).normal(size=grid.shape)
+    numpy_best, numpy_median = timeit(lambda: np.fft.ifft2(np.fft.fft2(x)), repeat)
+    scipy_best, _ = timeit(lambda: fft.irfft2(fft.rfft2(x, workers=-1), s=x.shape,
+                                              workers=-1), repeat)
+    integrator.integrate(p[:8, :8], q[:8, :8], mask[:8, :8], Grid.from_bounds((8, 8)))
+    reset_peak_rss()
+    inputs_mb = peak_rss_mb()
+    best, median = timeit(lambda: integrator.integrate(p, q, mask, grid), repeat)
+    return {"n": n, "fc_best_s": best, "fc_median_s": median, "numpy_pair_best_s": numpy_best,
+            "numpy_pair_median_s": numpy_median, "ratio_to_numpy_pair": best / numpy_best,
+            "ratio_median": median / numpy_median, "scipy_rfft_pair_best_s": scipy_best,
+            "ratio_to_scipy_rfft_pair": best / scipy_best, "rss_inputs_mb": inputs_mb,
+            "peak_rss_mb": peak_rss_mb()}
+
+
+def hb_case(n: int, repeat: int) -> dict:
+    from hjvision.grid import Grid
+    from hjvision.plugins.schemes.integration.horn_brooks import HornBrooks
+
+    grid = Grid.from_bounds((n, n))
+    p, q = surface(grid)
+    mask = np.ones(grid.shape, bool)
+    few, many = HornBrooks(tol=1e-15, maxiter=200), HornBrooks(tol=1e-15, maxiter=400)
+    few.integrate(p[:16, :16], q[:16, :16], mask[:16, :16], Grid.from_bounds((16, 16)))
+    few_best, _ = timeit(lambda: few.integrate(p, q, mask, grid), repeat)
+    many_best, _ = timeit(lambda: many.integrate(p, q, mask, grid), repeat)
+    assert many.integrate(p, q, mask, grid).info["sweeps"] == 400
+    sweep = (many_best - few_best) / 200
+    z, rhs = np.random.default_rng(0).normal(size=(2, n, n))
+    new = np.empty_like(z)
+    floor, _ = timeit(lambda: np.add(z, rhs, out=new), 3 * repeat)
+    copy, _ = timeit(lambda: np.copyto(new, z), 3 * repeat)
+    return {"n": n, "pixels": n * n, "sweep_s": sweep, "sweep_ns_per_pixel": sweep / n**2 * 1e9,
+            "floor_s": floor, "ratio_to_floor": sweep / floor,
+            "bytes_per_pixel_floor": 24, "copy_gb_s": 16 * n * n / copy / 1e9,
+            "sweep_effective_gb_s": 24 * n * n / sweep / 1e9}
+
+
+def fc_rows() -> list[dict]:
+    isolated(fc_case, 64, 1)
+    rows = [isolated(fc_case, n, 7 if n < 2048 else 3)[0] for n in FC_SIZES]
+    print("\nfrankot_chellappa (periodic) vs numpy fft2 + ifft2 and scipy rfft2 + irfft2")
+    print_table(rows, ["n", "fc_best_s", "numpy_pair_best_s", "ratio_to_numpy_pair",
+                       "ratio_median", "scipy_rfft_pair_best_s", "ratio_to_scipy_rfft_pair"])
+    return rows
+
+
+def hb_rows() -> list[dict]:
+    isolated(hb_case, 32, 1)
+    rows = [isolated(hb_case, n, 3)[0] for n in HB_SIZES]
+    print("\nhorn_brooks per Jacobi sweep vs one numpy pass of 24 bytes per pixel")
+    print_table(rows, ["n", "sweep_s", "sweep_ns_per_pixel", "floor_s", "ratio_to_floor",
+                       "sweep_effective_gb_s", "copy_gb_s"])
+    return rows
+
+
+def dct_rows() -> list[dict]:
     # Compile the numba kernels once so that no case pays for it.
     isolated(dct_case, 64, 1)
-    isolated(poisson_case, 64, "ruge_stuben", 1)
-
     dct_rows = []
     for n in DCT_SIZES:
         row, _ = isolated(dct_case, n, 5 if n < 2048 else 3)
@@ -137,7 +216,11 @@ def main() -> dict:
     print("dct vs scipy.fft dctn + idctn (same size, same options, same run)")
     print_table(dct_rows, ["n", "dct_best_s", "floor_best_s", "ratio_best", "ratio_median",
                            "rss_inputs_mb", "peak_rss_mb"])
+    return dct_rows
 
+
+def poisson_rows() -> dict:
+    isolated(poisson_case, 64, "ruge_stuben", 1)
     poisson_rows = []
     for side, solver in ((POISSON_SIDE // 2, "ruge_stuben"), (POISSON_SIDE, "ruge_stuben"),
                          (POISSON_SIDE, "smoothed_aggregation")):
@@ -149,16 +232,50 @@ def main() -> dict:
     small, large = poisson_rows[0], poisson_rows[1]
     scaling = (large["best_s"] / small["best_s"]) / (large["unknowns"] / small["unknowns"])
     print(f"\npoisson time per unknown, 1 Mpx vs 0.25 Mpx: {scaling:.2f} (1 = linear)")
+    return {"rows": poisson_rows, "scaling": scaling}
 
-    discontinuity = discontinuity_rows()
-    payload = {"load_average_start": load_start, "dct": dct_rows, "poisson": poisson_rows,
-               "poisson_linear_scaling": scaling, "discontinuity": discontinuity,
-               "aims": {"dct_ratio_max": 1.5, "poisson_1mpx_s_max": 2.0,
-                        "edge_preserving_1mpx_s_max": 2.0}}
+
+SECTIONS = ("dct", "poisson", "frankot_chellappa", "horn_brooks", "discontinuity")
+AIMS = {"dct_ratio_max": 1.5, "poisson_1mpx_s_max": 2.0, "edge_preserving_1mpx_s_max": 2.0,
+        "frankot_chellappa_ratio_to_numpy_pair_max": 1.5}
+
+
+def main(only: tuple[str, ...] = SECTIONS) -> dict:
+    import json
+
+    from _common import RESULTS
+
+    load_start = [round(x, 2) for x in os.getloadavg()]
+    payload = {}
+    stored = RESULTS / "integration.json"
+    if set(only) != set(SECTIONS) and stored.exists():
+        kept = json.loads(stored.read_text())
+        payload = {key: value for key, value in kept.items()
+                   if key not in ("benchmark", "date", "machine")}
+        by_section = payload.setdefault("load_average_start_by_section", {})
+        for name in ("dct", "poisson"):
+            by_section.setdefault(name, payload.get("load_average_start"))
+    for name in only:
+        if name == "poisson":
+            section = poisson_rows()
+            payload["poisson"] = section["rows"]
+            payload["poisson_linear_scaling"] = section["scaling"]
+        else:
+            payload[name] = {"dct": dct_rows, "frankot_chellappa": fc_rows,
+                             "horn_brooks": hb_rows, "discontinuity": discontinuity_rows}[name]()
+        payload.setdefault("load_average_start_by_section", {})[name] = load_start
+    if set(only) == set(SECTIONS):
+        payload["load_average_start"] = load_start
+    payload["aims"] = AIMS
     path = write_results("integration", payload)
     print(f"wrote {path}")
     return payload
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) > 2 and sys.argv[1] == "--only":
+        main(tuple(sys.argv[2].split(",")))
+    else:
+        main()

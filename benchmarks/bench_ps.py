@@ -11,10 +11,10 @@ Three scenes, every one with attached shadows left out pixel by pixel:
   every pixel has its own set of usable lights: the ``normal_equations`` path.
 
 - ``robust`` (``--only robust``): ``l1`` and ``sbl`` on the 1 Mpx x 12 scene with sparse
-  outliers added (2 % of the lit measurements raised by 0.2-0.6 like highlights, 2 % set to
-  0 like cast shadows, then noise 0.005 on the lit ones) against ``least_squares`` in the same child (aim: <= 10x), and the
-  accuracy each reaches beside an IRLS run to convergence (``l1`` with 2000 iterations,
-  tol 1e-12, on every 8th pixel in each direction).
+  outliers added (2 % of the lit measurements raised by 0.2-0.6 like highlights, 2 % set
+  to 0 like cast shadows, then noise 0.005 on the lit ones) against ``least_squares`` in
+  the same child (aim: <= 10x), and the accuracy each reaches beside an IRLS run to
+  convergence (``l1`` with 2000 iterations, tol 1e-12, on every 8th pixel each way).
 - ``scene_load`` (``--only scene_load``): ``scene.load`` on 96 16-bit RGB 612 x 512 PNGs
   (DiLiGenT's size) against reading the same files with ``cv2.imread`` alone (aim: <=
   1.5x), peak memory over the loaded array (aim: < 2x).
