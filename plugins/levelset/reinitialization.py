@@ -1,8 +1,17 @@
 """Reinitialisation: v replaced by the signed distance to its zero level (fast sweeping).
 
-The nodes next to the front (a 4-neighbour of the other sign) keep the distance
-estimate v / |grad v| (central differences: exact for a plane, first order otherwise),
-which places the front where v put it to within the estimate; every other node gets
+The nodes next to the front (a 4-neighbour of the other sign) get their distance from
+the crossings of the front with the grid lines through them, found by linear
+interpolation of v toward the neighbours of the other sign: h_x along the row, h_y
+along the column (the nearer side where both cross), and the distance
+h_x h_y / sqrt(h_x^2 + h_y^2) to the line through both crossings, or the one crossing's
+distance. Exact for a plane, never more than a cell, and it never divides by a
+gradient: the estimate |v| / |grad v| with central differences (used before) has no
+bound where the differences cancel on both sides of a thin ridge of v, and a run
+reinitialised at every iteration blew up there (examples/segment_shapes.yaml on the
+full grid, iteration 23); with the crossings it converges. On a smooth front the
+estimate is a little less accurate next to the front (0.21 dx against 0.15 dx on a
+distorted circle). Every other node gets
 the first-order solution of |grad d| = 1 from them by Gauss-Seidel sweeps in the four
 diagonal orders [1]_, with the sign of v. The zero level, hence the segmentation, is
 unchanged.
@@ -80,10 +89,32 @@ def redistance(v: np.ndarray, grid: Grid, *, rounds: int = 4) -> np.ndarray:
         cross[b] |= flip
     d = np.full(v.shape, np.inf)
     if cross.any():
-        gx, gy = grid.gradient(v)
-        norm = np.hypot(gx, gy)[cross]
-        d[cross] = np.abs(v[cross]) / np.where(norm > 0, norm, 1.0)
+        d[cross] = _front_distance(v, pos, grid)[cross]
         _sweeps(v, d, cross, grid.dx, grid.dy, int(rounds))
     else:  # no front: keep the sign, no distance to measure
         d[...] = max(grid.dx, grid.dy) * max(grid.shape)
     return np.where(pos, d, -d)
+
+
+def _front_distance(v: np.ndarray, pos: np.ndarray, grid: Grid) -> np.ndarray:
+    """Distance to the front of each node with a 4-neighbour of the other sign, from the
+    crossings of the grid lines through it (module doc); inf at the other nodes."""
+    along = []
+    for axis, h in ((1, grid.dx), (0, grid.dy)):
+        nearest = np.full(v.shape, np.inf)
+        for shift in (1, -1):
+            other = np.roll(v, shift, axis=axis)
+            flip = np.roll(pos, shift, axis=axis) != pos
+            edge = [slice(None)] * 2
+            edge[axis] = 0 if shift == 1 else -1
+            flip[tuple(edge)] = False  # np.roll wraps around: no neighbour there
+            with np.errstate(divide="ignore", invalid="ignore"):
+                theta = np.clip(v / (v - other), 0.0, 1.0)
+            nearest = np.where(flip, np.minimum(nearest, theta * h), nearest)
+        along.append(nearest)
+    hx, hy = along
+    both = np.isfinite(hx) & np.isfinite(hy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corner = hx * hy / np.hypot(hx, hy)
+    corner = np.where(np.minimum(hx, hy) == 0.0, 0.0, corner)
+    return np.where(both, corner, np.minimum(hx, hy))

@@ -32,9 +32,12 @@ def test_a_distorted_circle_keeps_its_front_and_gets_its_distance():
     exact = 0.5 - np.hypot(X, Y)
     d = redistance(4 * exact**3 + exact, grid)
     assert np.array_equal(d > 0, exact > 0)
-    assert np.abs(d - exact).max() < 0.9 * grid.dx  # first order (measured 0.82 dx)
+    assert np.abs(d - exact).max() < 0.9 * grid.dx  # first order (measured 0.79 dx)
     near = np.abs(exact) < 0.2
-    assert np.abs(d - exact)[near].max() < 0.2 * grid.dx
+    # measured 0.207 dx: the crossings of the grid lines by linear interpolation, on a
+    # curved front of a cubic v (|v| / |grad v| gave 0.154 dx here, but has no bound
+    # where central differences cancel: test_reinitialised_every_iteration_converges)
+    assert np.abs(d - exact)[near].max() < 0.21 * grid.dx
 
 
 @pytest.mark.slow
@@ -55,3 +58,30 @@ def test_every_n_iterations_keeps_v_a_distance_with_c():
         np.testing.assert_array_equal(runs[1].segmentation, gt)
     with pytest.raises(InputError, match="full grid"):
         segment(images[0], START, grid=grid, sparse_field=True, reinitialize=5)
+
+
+def test_the_distance_next_to_a_thin_ridge_stays_within_a_cell():
+    """A ridge of v one node wide: its central differences vanish at the ridge, where
+    |v| / |grad v| would be unbounded; from the crossings it is half a cell here."""
+    grid = Grid.from_bounds((21, 21), x=(-1, 1), y=(-1, 1))
+    v = -np.ones(grid.shape)
+    v[:, 10] = 1.0  # a ridge along one column: the front half-way to each neighbour
+    d = redistance(v, grid)
+    np.testing.assert_allclose(d[:, 10], 0.5 * grid.dx, atol=1e-15)
+    np.testing.assert_allclose(d[:, 9], -0.5 * grid.dx, atol=1e-15)
+    np.testing.assert_allclose(d[:, 0], -9.5 * grid.dx, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_reinitialised_every_iteration_converges():
+    """examples/segment_shapes.yaml on the full grid, reinitialised at every iteration:
+    with |v| / |grad v| next to the front it diverged at iteration 23 (exit 2)."""
+    import yaml
+
+    from hjvision.pipeline import run_pipeline
+
+    config = yaml.safe_load(open("examples/segment_shapes.yaml"))
+    config["steps"][1].update(reinitialize=1, sparse_field=False)
+    run = run_pipeline(config, write=False, record=False, show_progress=False)
+    assert run.metrics["segment.converged"]
+    assert run.metrics["segment.dice"] > 0.95  # measured 0.9575 (0.9347 without reinit)
