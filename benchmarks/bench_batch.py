@@ -5,11 +5,16 @@ the size at which its kernels thread, so one point keeps one core busy), at 8 fi
 times. Measured in the same run:
 
 - ``serial``: the points one after the other in this process (``workers=0``), after a
-  warm-up run that loads the compiled kernels;
+  warm-up run that loads the compiled kernels (every case but ``cold`` is run three
+  times and keeps its fastest run);
 - ``cold``: ``run_sweep(workers=2)``, starting the LocalCluster (worker processes that
   import hjvision and load the kernels before their first point);
 - ``warm``: the same sweep on a LocalCluster started and warmed up beforehand
-  (``scheduler=`` its address), what a long sweep sees after its first points.
+  (``scheduler=`` its address), what a long sweep sees after its first points;
+- ``pool``: the peer without Dask, the same points through the same ``execute_point`` on
+  a ``concurrent.futures`` pool of 2 warmed-up processes: what two processes gain on this
+  machine at all (two vCPUs may share a physical core, or the host may be busy), so the
+  Dask cases are read against it (``dask_vs_pool`` = pool wall / warm wall).
 
 ``overhead_per_point_s`` = (workers x warm - serial) / points: the worker time a point
 costs beyond its serial computation; ``dispatch_per_point_s`` = (workers x warm - the sum
@@ -25,7 +30,9 @@ import statistics
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -34,6 +41,7 @@ from _common import print_table, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKERS = 2
+REPEATS = 3
 T_FINALS = [0.040, 0.042, 0.044, 0.046, 0.048, 0.050, 0.052, 0.054]
 
 
@@ -49,17 +57,40 @@ def _sweep(folder: Path) -> Path:
 
 
 def _warm(config: dict) -> float:
-    from hjvision.pipeline import run_pipeline
+    """One run like a point's (written into a temporary folder): the compiled kernels
+    and every module that writing a run imports are loaded afterwards."""
+    from hjvision.batch.engine import execute_point
 
     t0 = time.perf_counter()
-    run_pipeline(config, write=False, record=False, show_progress=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        execute_point(config, str(Path(tmp) / "warm-up"), False)
     return time.perf_counter() - t0
 
 
+def _pool_sweep(sweep, output: Path) -> tuple[float, list[dict]]:
+    """The points on a bare process pool (spawned, warmed up first), for comparison."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from hjvision.batch.engine import execute_point
+
+    context = multiprocessing.get_context("spawn")
+    warm_up = sweep.points[0].config
+    with ProcessPoolExecutor(WORKERS, mp_context=context, initializer=_warm,
+                             initargs=(warm_up,)) as pool:
+        list(pool.map(time.sleep, [0.5] * WORKERS))  # both processes up and warm
+        t0 = time.perf_counter()
+        futures = [pool.submit(execute_point, point.config, str(output / point.id), False)
+                   for point in sweep.points]
+        outs = [f.result() for f in futures]
+        return time.perf_counter() - t0, outs
+
+
 def main() -> dict:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     from hjvision.batch import load_sweep, run_sweep
+    from hjvision.batch.engine import local_cluster
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -67,25 +98,40 @@ def main() -> dict:
         n = len(sweep.points)
         _warm(sweep.points[0].config)
 
-        t0 = time.perf_counter()
-        serial = run_sweep(sweep, output=tmp / "serial", workers=0, progress=False)
-        t_serial = time.perf_counter() - t0
+        # serial and pool interleaved REPEATS times, then warm REPEATS times; each case
+        # keeps its fastest run: the machine is shared, and a slow repeat is its
+        # neighbours', not the case's. The serial loop runs with no cluster alive (a
+        # scheduler in this process takes the GIL now and then).
+        best: dict[str, tuple[float, Any]] = {}
 
+        def keep(case: str, seconds: float, results) -> None:
+            if case not in best or seconds < best[case][0]:
+                best[case] = (seconds, results)
+
+        for k in range(REPEATS):
+            t0 = time.perf_counter()
+            out = run_sweep(sweep, output=tmp / f"serial{k}", workers=0, progress=False)
+            keep("serial", time.perf_counter() - t0, out.results)
+            seconds, outs = _pool_sweep(sweep, tmp / f"pool{k}")
+            keep("pool", seconds, outs)
         t0 = time.perf_counter()
         cold = run_sweep(sweep, output=tmp / "cold", workers=WORKERS, progress=False)
         t_cold = time.perf_counter() - t0
-
-        with LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, \
-                Client(cluster, set_as_default=False) as client:
+        with local_cluster(WORKERS) as cluster, Client(cluster, set_as_default=False) as client:
             client.run(_warm, sweep.points[0].config)
-            t0 = time.perf_counter()
-            warm = run_sweep(sweep, output=tmp / "warm", scheduler=cluster.scheduler_address,
-                             progress=False)
-            t_warm = time.perf_counter() - t0
+            for k in range(REPEATS):
+                t0 = time.perf_counter()
+                out = run_sweep(sweep, output=tmp / f"warm{k}",
+                                scheduler=cluster.scheduler_address, progress=False)
+                keep("warm", time.perf_counter() - t0, out.results)
+        (t_serial, serial), (t_pool, pool), (t_warm, warm) = (
+            best["serial"], best["pool"], best["warm"])
+        serial = types.SimpleNamespace(results=serial)
+        warm = types.SimpleNamespace(results=warm)
 
-    same = all(a.metrics == b.metrics == c.metrics
-               for a, b, c in zip(serial.results, cold.results, warm.results, strict=True))
+    same = all(a.metrics == b.metrics == c.metrics == d["metrics"]
+               for a, b, c, d in zip(serial.results, cold.results, warm.results, pool,
+                                     strict=True))
     point_serial = statistics.median(r.time_s for r in serial.results)
     point_worker = statistics.median(r.time_s for r in warm.results)
     rows = [
@@ -95,6 +141,9 @@ def main() -> dict:
          "point_s": statistics.median(r.time_s for r in cold.results)},
         {"case": f"warm ({WORKERS} workers)", "wall_s": t_warm, "speedup": t_serial / t_warm,
          "point_s": point_worker},
+        {"case": f"pool ({WORKERS} processes, no Dask)", "wall_s": t_pool,
+         "speedup": t_serial / t_pool,
+         "point_s": statistics.median(out["time_s"] for out in pool)},
     ]
     print(f"{n} points, {WORKERS} workers; metrics identical to the serial loop: {same}")
     print_table(rows, ["case", "wall_s", "speedup", "point_s"])
@@ -102,11 +151,13 @@ def main() -> dict:
     dispatch = (WORKERS * t_warm - sum(r.time_s for r in warm.results)) / n
     print(f"overhead per point (warm): {overhead:.3f} s, of which dispatch {dispatch:.3f} s; "
           f"cluster start and warm-up "
-          f"(cold - warm): {t_cold - t_warm:.2f} s")
+          f"(cold - warm): {t_cold - t_warm:.2f} s; Dask against the bare pool: "
+          f"{t_pool / t_warm:.2f}x")
     payload = {"points": n, "workers": WORKERS,
                "pipeline": "burgers 128x128 weno5 cfl 0.1, t_final 0.040..0.054",
                "identical_metrics": same, "cases": rows,
                "speedup_warm": t_serial / t_warm, "speedup_cold": t_serial / t_cold,
+               "speedup_pool": t_serial / t_pool, "dask_vs_pool": t_pool / t_warm,
                "overhead_per_point_s": overhead, "dispatch_per_point_s": dispatch,
                "cluster_start_s": t_cold - t_warm,
                "aim": {"speedup": 1.6, "overhead_per_point_s": 0.2}}

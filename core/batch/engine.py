@@ -181,7 +181,7 @@ def _run_on_dask(todo, workers, scheduler, record, timeout, collect) -> None:
 
 
 def _client(workers: int | None, scheduler: str | None, timeout: float):
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         address = scheduler if "://" in scheduler else f"tcp://{scheduler}"
@@ -196,10 +196,7 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     n = workers if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise InputError(f"--workers must be at least 1, got {n}")
-    # One thread a worker: a point is one Python run (the GIL); numba kernels thread
-    # themselves.
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = local_cluster(n)
     try:
         client = Client(cluster, set_as_default=False)
         # Ctrl-C in a terminal reaches every process of the group: our workers leave it
@@ -209,6 +206,23 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
     except BaseException:
         cluster.close()
         raise
+
+
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes of one thread each, for hjvision points.
+
+    One thread a worker: a point is one Python run (the GIL); numba kernels thread
+    themselves. Without the ``MALLOC_TRIM_THRESHOLD_`` Dask's nannies set by default
+    (65536): with it set, glibc stops adapting its mmap threshold, so every array of
+    128 KiB or more is mapped afresh and page-faulted on each allocation; the 128^2
+    points of benchmarks/bench_batch.py ran 15-25 % slower on a worker for it.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None, silence_logs=logging.ERROR)
 
 
 def _ignore_interrupt():
