@@ -108,7 +108,16 @@ def _terminate(signum, frame):
     raise Terminated()
 
 
-def main(argv: list[str] | None = None) -> int:
+def console_main() -> int:
+    """The ``hjvision`` command: :func:`main`, then INT and TERM ignored while the
+    interpreter shuts down (Python restores their default actions then, and a signal in
+    that moment would kill the process after its work was done and reported)."""
+    return main(console=True)
+
+
+def main(argv: list[str] | None = None, *, console: bool = False) -> int:
+    """Run one command; the exit code. ``console``: this process ends after it, so its
+    signal handlers are not restored but left ignoring INT and TERM."""
     args = _parser().parse_args(argv)
     previous = _install_signals()
     try:
@@ -155,20 +164,36 @@ def main(argv: list[str] | None = None) -> int:
 
 
     finally:
-        _restore_signals(previous)
+        if console:
+            _ignore_signals()
+        else:
+            _restore_signals(previous)
 
 
 def _install_signals():
+    """SIGTERM raises like Ctrl-C; the handlers before, for :func:`_restore_signals`."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         return None
-    return signal.signal(signal.SIGTERM, _terminate)
+    return signal.getsignal(signal.SIGINT), signal.signal(signal.SIGTERM, _terminate)
+
+
+def _ignore_signals() -> None:
+    """INT and TERM ignored: what is left to do cannot be undone by stopping (a run in
+    place, its summary), so stopping now would only make the exit code lie."""
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def _restore_signals(previous) -> None:
     if previous is not None:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
+            if handler is not None:  # None: set outside Python, cannot be put back
+                signal.signal(signum, handler)
 
 
 def _plugin_options(args) -> None:
@@ -248,6 +273,7 @@ def _run(config, args) -> int:
                           spawn=args.spawn, connect=args.connect, force=args.force,
                           overrides=args.set,
                           memory_limit=parse_size(limit) if limit else None)
+    _ignore_signals()  # the run is in place: an interrupt now must not report "nothing"
     _print_summary(result)
     return EXIT_OK
 
@@ -330,4 +356,4 @@ def _show_plugin(registry, name: str, kind: str | None, as_json: bool) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console_main())

@@ -262,8 +262,9 @@ def run_pipeline(config: dict | str | Path, *, output: str | Path | None = None,
         try:
             staging.mkdir()
             result = _execute(prepared, registry, staging, **options)
-            rundir.write_marker(staging, config_hash(prepared.config))
-            rundir.publish(staging, out)
+            with rundir.signals_deferred():
+                rundir.write_marker(staging, config_hash(prepared.config))
+                rundir.publish(staging, out)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise

@@ -22,6 +22,9 @@ import fcntl
 import json
 import os
 import shutil
+import signal
+import threading
+import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -192,6 +195,34 @@ def clean_stale(out: Path) -> list[Path]:
         shutil.rmtree(stale, ignore_errors=True)
         done.append(stale)
     return done
+
+
+_STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM held back while the block runs (in the main thread): putting
+    a finished run in place is never cut in the middle, and a signal that came during
+    it is dropped with a warning, since the run is then complete. Their handlers are
+    swapped for one that notes the signal (a thread's signal mask would not do: the
+    process's other threads still take the signal, and Python runs its handler in the
+    main thread). In another thread the block runs unguarded."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: came.append(signum))
+                for s in _STOPPING}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        if came:
+            names = ", ".join(dict.fromkeys(signal.Signals(s).name for s in came))
+            warnings.warn(f"{names} came while the finished run was put in place: the "
+                          f"run is complete", RuntimeWarning, stacklevel=3)
 
 
 def publish(staging: Path, out: Path) -> None:
