@@ -45,9 +45,10 @@ DILIGENT_NORMALS = "Normal_gt.mat"
 # Light directions whose norm is farther than this from 1 are not unit vectors.
 UNIT_TOLERANCE = 1e-3
 DEFAULT_MASK = "mask.png"
-# Bytes per pixel value a load holds at its peak: the float stack, its normalized copy
-# and the finiteness masks (measured on the vase: about 2.5 copies of float64).
-LOAD_BYTES_PER_VALUE = 24
+# Bytes per pixel a load holds at its peak, at most: the float64 stack with three
+# channels (color: rgb); gray output holds a third of it. The single-image buffers of
+# the reading are left out (one image against k).
+LOAD_BYTES_PER_PIXEL = 24
 
 
 @dataclasses.dataclass
@@ -145,8 +146,8 @@ def estimate_load_bytes(files: list[Path]) -> int:
     shape = image_header_shape(files[0])
     if shape is None:
         return 0
-    height, width, channels = shape
-    return len(files) * height * width * max(1, min(channels, 3)) * LOAD_BYTES_PER_VALUE
+    height, width, _ = shape
+    return len(files) * height * width * LOAD_BYTES_PER_PIXEL
 
 
 def has_ground_truth(path, layout="auto") -> bool:
@@ -196,19 +197,68 @@ def light_table(path, table, count, light_frame="opengl", nonunit="error"):
     return d, intensity
 
 
-def read_stack(files, what="images") -> np.ndarray:
-    """The images of ``files`` as one (k, H, W) or (k, H, W, 3) float stack."""
-    first = _imageio.read_image(files[0])
-    stack = np.empty((len(files),) + first.shape)
-    stack[0] = first
-    for k, path in enumerate(files[1:], start=1):
-        image = _imageio.read_image(path)
-        if image.shape != first.shape:
-            raise InputError(
-                f"images of mixed sizes: {path.name} is {image.shape}, {files[0].name} "
-                f"is {first.shape}", hint="all images of a data set must have one size")
-        stack[k] = image
-    return stack
+def read_stack(files, intensity=None, color=None) -> tuple[np.ndarray, np.ndarray]:
+    """The images of ``files``, each divided by its light's ``intensity`` ((k, 1) or
+    (k, 3); None: 1) as it is read, in one preallocated float64 stack: (k, H, W) for
+    ``color="gray"`` (mean of the channels after the division), (k, H, W, 3) for
+    ``"rgb"`` (gray files repeated), the files' own channels for None. Also the (H, W)
+    mask of pixels finite in every image.
+
+    One file at a time, so the peak is the stack plus a few single-image buffers, not a
+    float64 copy of the files' channels (three times a gray stack for RGB files).
+    """
+    if intensity is None:
+        intensity = np.ones((len(files), 1))
+    mean_intensity = intensity.mean(axis=1)
+    raw, levels = _imageio.read_raw(files[0])
+    shape = raw.shape
+    channels = {"gray": (), "rgb": (3,), None: shape[2:]}[color]
+    stack = np.empty((len(files),) + shape[:2] + channels)
+    finite = np.ones(shape[:2], dtype=bool)
+    spare = np.empty(shape[:2]) if len(shape) == 3 and color == "gray" else None
+    for k, path in enumerate(files):
+        if k:
+            raw, levels = _imageio.read_raw(path)
+            if raw.shape != shape:
+                raise InputError(
+                    f"images of mixed sizes: {path.name} is {raw.shape}, {files[0].name} "
+                    f"is {shape}", hint="all images of a data set must have one size")
+        _divide_into(stack[k], raw, levels, intensity[k], mean_intensity[k], spare)
+        values = np.isfinite(stack[k])
+        finite &= values.all(axis=-1) if values.ndim == 3 else values
+    return stack, finite
+
+
+def _divide_into(out, raw, levels, intensity, mean_intensity, spare) -> None:
+    """``out`` = ``raw / levels / intensity``, averaged over the channels when ``out``
+    has none and ``raw`` has three, rounded as that whole-stack expression would be."""
+    if raw.ndim == out.ndim:
+        _scale(raw, levels, out)
+        _divide(out, intensity if out.ndim == 3 else mean_intensity)
+    elif out.ndim == 3:  # a gray file in an rgb stack
+        _scale(raw, levels, out[..., 0])
+        np.divide(out[..., :1], intensity, out=out)
+    else:  # an rgb file in a gray stack: ((r + g) + b) / 3, as numpy's mean sums
+        gains = np.broadcast_to(intensity, (3,))
+        _scale(raw[..., 0], levels, out)
+        _divide(out, gains[0])
+        for c in (1, 2):
+            _scale(raw[..., c], levels, spare)
+            _divide(spare, gains[c])
+            out += spare
+        out /= 3
+
+
+def _scale(raw, levels, out) -> None:
+    if levels is None:
+        np.copyto(out, raw)
+    else:
+        np.divide(raw, levels, out=out)
+
+
+def _divide(out, intensity) -> None:
+    if np.any(intensity != 1.0):  # x / 1 is x: skip the pass
+        np.divide(out, intensity, out=out)
 
 
 def read_mask(path, shape) -> np.ndarray:
@@ -248,19 +298,11 @@ def read_normals(path, mask) -> np.ndarray:
     return normals
 
 
-def _normalize(images, directions, intensity, mask, normals, color) -> PhotometricData:
+def _finish(images, finite, directions, mask, normals) -> PhotometricData:
+    """Mask pixels not finite in some image left out (warned), zero off the mask and the
+    stack scaled into [0, 1], all in place."""
     from hjvision.plugins.lights.directional import Directional
 
-    if color == "rgb" and images.ndim == 3:
-        images = np.repeat(images[..., None], 3, axis=-1)
-    if images.ndim == 4:
-        # intensity is (k, 1) or (k, 3): gray or per-channel, broadcast either way
-        images = images / intensity[:, None, None, :]
-        if color == "gray":
-            images = _imageio.to_gray(images, channels_last=True)
-    else:
-        images = images / intensity.mean(axis=1)[:, None, None]
-    finite = np.isfinite(images).reshape(len(images), *mask.shape, -1).all(axis=(0, -1))
     bad = mask & ~finite
     if bad.any():
         warnings.warn(f"{int(bad.sum())} pixels are not finite in some image; they were "
@@ -269,11 +311,16 @@ def _normalize(images, directions, intensity, mask, normals, color) -> Photometr
         if not mask.any():
             raise InputError("no pixel of the mask is finite in every image",
                              hint="check the image files")
-    images = np.where(np.isfinite(images), images, 0.0)
-    images[:, ~mask] = 0.0
-    peak = float(images[:, mask].max())
+    off = ~mask  # holds every non-finite pixel: they are never in the mask
+    if off.any():
+        where = off if images.ndim == 3 else off[..., None]
+        for image in images:
+            np.copyto(image, 0.0, where=where)
+    # zero off the mask: the stack's maximum is the mask's whenever it exceeds 1
+    peak = float(images.max())
     scale = 1.0 / peak if peak > 1.0 else 1.0
-    images *= scale
+    if scale != 1.0:
+        images *= scale
     return PhotometricData(images, Directional(directions=directions.tolist()), mask,
                            Grid.pixels(mask.shape), normals, scale, int(bad.sum()))
 
@@ -312,15 +359,15 @@ def load_images(path, images="*.png", lights="lights.txt", mask=None, *, color="
     if not files:
         raise InputError(f"no images found in {root} matching {images!r}",
                          hint="set 'images' to a glob pattern")
-    stack = read_stack(files)
     table = _imageio.read_table(root / lights, (3, 4, 6), "light")
     directions, intensity = light_table(root / lights, table, len(files), light_frame,
                                         nonunit)
+    stack, finite = read_stack(files, intensity, color)
     if mask is None and os.path.lexists(root / DEFAULT_MASK):
         mask = DEFAULT_MASK  # a mask.png that is not a readable file is an error below
     region = (read_mask(root / mask, stack.shape[1:3]) if mask
               else np.ones(stack.shape[1:3], dtype=bool))
-    return _normalize(stack, directions, intensity, region, None, color)
+    return _finish(stack, finite, directions, region, None)
 
 
 def load_diligent(path, *, color="gray", light_frame="opengl",
@@ -348,7 +395,6 @@ def load_diligent(path, *, color="gray", light_frame="opengl",
     if not files:
         raise InputError(f"{root / 'filenames.txt'} lists no image",
                          hint="one image file name per line")
-    stack = read_stack(files)
     table = _imageio.read_table(root / "light_directions.txt", (3,), "light direction")
     inten = _imageio.read_table(root / "light_intensities.txt", (1, 3), "light intensity")
     if len(inten) != len(files):
@@ -357,10 +403,11 @@ def load_diligent(path, *, color="gray", light_frame="opengl",
     directions, intensity = light_table(root / "light_directions.txt",
                                         np.column_stack([table, inten]), len(files),
                                         light_frame, nonunit)
+    stack, finite = read_stack(files, intensity, color)
     mask = read_mask(root / "mask.png", stack.shape[1:3])
     normals = (read_normals(root / DILIGENT_NORMALS, mask)
                if (root / DILIGENT_NORMALS).is_file() else None)
-    return _normalize(stack, directions, intensity, mask, normals, color)
+    return _finish(stack, finite, directions, mask, normals)
 
 
 def load_photometric(path, layout="auto", **options) -> PhotometricData:

@@ -18,6 +18,19 @@ def read_image(path: Path) -> np.ndarray:
     (scaled by 1/65535; 8-bit by 1/255; float files as they are). OpenCV's BGR order
     becomes RGB and an alpha channel is dropped.
     """
+    raw, levels = read_raw(path)
+    image = raw / levels if levels else raw.astype(np.float64)
+    return np.ascontiguousarray(image)
+
+
+def read_raw(path: Path) -> tuple[np.ndarray, float | None]:
+    """The pixel values of an image file as stored, gray (H, W) or RGB (H, W, 3) (a view
+    in RGB order, alpha dropped), and the number of levels that maps them to [0, 1]
+    (255.0, 65535.0; None for floating-point data, used as it is).
+
+    :func:`read_image` is ``raw / levels``; a caller that fills a preallocated stack
+    divides into it without a float64 copy of each file.
+    """
     import cv2
 
     path = Path(path)
@@ -32,26 +45,24 @@ def read_image(path: Path) -> np.ndarray:
     if raw is None:
         raise InputError(f"cannot read image {path}: not a valid {path.suffix} file",
                          hint="check that the file is complete and really an image")
-    if raw.dtype == np.uint8:
-        image = raw / 255.0
-    elif raw.dtype == np.uint16:
-        image = raw / 65535.0
+    if raw.dtype in (np.uint8, np.uint16):
+        levels = float(np.iinfo(raw.dtype).max)
     elif np.issubdtype(raw.dtype, np.floating):
-        image = raw.astype(np.float64)
+        levels = None
     else:
         raise InputError(f"unsupported pixel type {raw.dtype} in {path}",
                          hint="save 8-bit, 16-bit or floating-point images")
-    if image.ndim == 3:
-        if image.shape[2] == 1:
-            image = image[..., 0]
+    if raw.ndim == 3:
+        if raw.shape[2] == 1:
+            raw = raw[..., 0]
         else:
-            image = image[..., 2::-1] if image.shape[2] >= 3 else image[..., 0]
-    return np.ascontiguousarray(image)
+            raw = raw[..., 2::-1] if raw.shape[2] >= 3 else raw[..., 0]
+    return raw, levels
 
 
-def _read_npy_image(path: Path) -> np.ndarray:
-    """A .npy image (H, W) or (H, W, 3), already RGB: integers scaled as in image files
-    (uint8 by 1/255, uint16 by 1/65535), floats as they are."""
+def _read_npy_image(path: Path) -> tuple[np.ndarray, float | None]:
+    """A .npy image (H, W) or (H, W, 3), already RGB, and its levels as in
+    :func:`read_raw` (uint8 255, uint16 65535, floats None)."""
     try:
         raw = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:
@@ -63,11 +74,11 @@ def _read_npy_image(path: Path) -> np.ndarray:
         raise InputError(f"image {path.name} has shape {raw.shape}",
                          hint="store (H, W) or (H, W, 3) RGB")
     if raw.dtype in (np.uint8, np.uint16):
-        return raw / float(np.iinfo(raw.dtype).max)
+        return raw, float(np.iinfo(raw.dtype).max)
     if not np.issubdtype(raw.dtype, np.floating):
         raise InputError(f"unsupported pixel type {raw.dtype} in {path}",
                          hint="save uint8, uint16 or floating-point arrays")
-    return np.ascontiguousarray(raw, dtype=np.float64)
+    return raw, None
 
 
 def to_gray(image: np.ndarray, channels_last: bool | None = None) -> np.ndarray:
