@@ -39,6 +39,7 @@ import numpy as np
 from hjvision.errors import InputError, InputWarning
 from hjvision.grid import Grid
 from hjvision.plugins.scenes import imageio as _imageio
+from hjvision.plugins.scenes.imageio import read_stack
 
 DILIGENT_FILES = ("filenames.txt", "light_directions.txt", "light_intensities.txt", "mask.png")
 DILIGENT_NORMALS = "Normal_gt.mat"
@@ -195,70 +196,6 @@ def light_table(path, table, count, light_frame="opengl", nonunit="error"):
         raise InputError(f"light file {path}, row {i + 1}: z <= 0, the light is behind the "
                          f"surface", hint="z points toward the camera; check light_frame")
     return d, intensity
-
-
-def read_stack(files, intensity=None, color=None) -> tuple[np.ndarray, np.ndarray]:
-    """The images of ``files``, each divided by its light's ``intensity`` ((k, 1) or
-    (k, 3); None: 1) as it is read, in one preallocated float64 stack: (k, H, W) for
-    ``color="gray"`` (mean of the channels after the division), (k, H, W, 3) for
-    ``"rgb"`` (gray files repeated), the files' own channels for None. Also the (H, W)
-    mask of pixels finite in every image.
-
-    One file at a time, so the peak is the stack plus a few single-image buffers, not a
-    float64 copy of the files' channels (three times a gray stack for RGB files).
-    """
-    if intensity is None:
-        intensity = np.ones((len(files), 1))
-    mean_intensity = intensity.mean(axis=1)
-    raw, levels = _imageio.read_raw(files[0])
-    shape = raw.shape
-    channels = {"gray": (), "rgb": (3,), None: shape[2:]}[color]
-    stack = np.empty((len(files),) + shape[:2] + channels)
-    finite = np.ones(shape[:2], dtype=bool)
-    spare = np.empty(shape[:2]) if len(shape) == 3 and color == "gray" else None
-    for k, path in enumerate(files):
-        if k:
-            raw, levels = _imageio.read_raw(path)
-            if raw.shape != shape:
-                raise InputError(
-                    f"images of mixed sizes: {path.name} is {raw.shape}, {files[0].name} "
-                    f"is {shape}", hint="all images of a data set must have one size")
-        _divide_into(stack[k], raw, levels, intensity[k], mean_intensity[k], spare)
-        values = np.isfinite(stack[k])
-        finite &= values.all(axis=-1) if values.ndim == 3 else values
-    return stack, finite
-
-
-def _divide_into(out, raw, levels, intensity, mean_intensity, spare) -> None:
-    """``out`` = ``raw / levels / intensity``, averaged over the channels when ``out``
-    has none and ``raw`` has three, rounded as that whole-stack expression would be."""
-    if raw.ndim == out.ndim:
-        _scale(raw, levels, out)
-        _divide(out, intensity if out.ndim == 3 else mean_intensity)
-    elif out.ndim == 3:  # a gray file in an rgb stack
-        _scale(raw, levels, out[..., 0])
-        np.divide(out[..., :1], intensity, out=out)
-    else:  # an rgb file in a gray stack: ((r + g) + b) / 3, as numpy's mean sums
-        gains = np.broadcast_to(intensity, (3,))
-        _scale(raw[..., 0], levels, out)
-        _divide(out, gains[0])
-        for c in (1, 2):
-            _scale(raw[..., c], levels, spare)
-            _divide(spare, gains[c])
-            out += spare
-        out /= 3
-
-
-def _scale(raw, levels, out) -> None:
-    if levels is None:
-        np.copyto(out, raw)
-    else:
-        np.divide(raw, levels, out=out)
-
-
-def _divide(out, intensity) -> None:
-    if np.any(intensity != 1.0):  # x / 1 is x: skip the pass
-        np.divide(out, intensity, out=out)
 
 
 def read_mask(path, shape) -> np.ndarray:
