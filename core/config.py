@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import types
 import typing
+from collections.abc import Iterable
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
@@ -48,9 +49,10 @@ class _ModelBuilder:
         self.variants: dict[tuple[str, str], type[BaseModel]] = {}
         self.building: set[tuple[str, type | None]] = set()
 
-    def union(self, kind: str, base: type | None) -> Any:
+    def union(self, kind: str, base: type | None, names: list[str] | None = None) -> Any:
+        """``names``: only these registered names (the union is then not cached)."""
         key = (kind, base)
-        if key in self.unions:
+        if names is None and key in self.unions:
             return self.unions[key]
         if key in self.building:
             # A recursive reference (a filtered scheme naming schemes): checked when the
@@ -58,7 +60,8 @@ class _ModelBuilder:
             return Annotated[PluginSpec, AfterValidator(_spec_checker(self.registry, kind, base))]
         self.building.add(key)
         try:
-            names = self.registry.names(kind, base)
+            if names is None:
+                names = self.registry.names(kind, base)
             members = [self.variant(kind, name) for name in names]
             if not members:
                 what = kind + (f" ({base.__name__})" if base is not None else "")
@@ -67,7 +70,8 @@ class _ModelBuilder:
                 union = Annotated[Union[tuple(members)], Field(discriminator="use")]  # noqa: UP007
         finally:
             self.building.discard(key)
-        self.unions[key] = union
+        if names is None:
+            self.unions[key] = union
         return union
 
     def variant(self, kind: str, name: str) -> type[BaseModel]:
@@ -183,13 +187,30 @@ class OutputOptions(BaseModel):
 TOP_LEVEL_KEYS = ("version", "name", "output", "seed", "previews", "outputs", "steps")
 
 
-def build_config_model(registry: Registry | None = None) -> type[BaseModel]:
-    """The pydantic model of a pipeline config for the plugins of ``registry``."""
+def build_config_model(registry: Registry | None = None,
+                       steps: Iterable[str] | None = None) -> type[BaseModel]:
+    """The pydantic model of a pipeline config for the plugins of ``registry``.
+
+    ``steps``: registered step names; the model then accepts only those steps (their
+    nested plugin references still take every implementation of their kind). Building
+    the union of every step costs a model per step: :func:`validate_config` asks only
+    for the steps a config names.
+    """
     registry = registry or get_registry()
-    if registry.config_model is not None:
+    if steps is None:
+        if registry.config_model is None:
+            registry.config_model = _pipeline_model(registry, None)
         return registry.config_model
+    key = frozenset(steps)
+    model = registry.config_models.get(key)
+    if model is None:
+        model = registry.config_models[key] = _pipeline_model(registry, sorted(key))
+    return model
+
+
+def _pipeline_model(registry: Registry, steps: list[str] | None) -> type[BaseModel]:
     builder = _ModelBuilder(registry)
-    step_union = builder.union("step", None)
+    step_union = builder.union("step", None, names=steps)
 
     class PipelineConfig(BaseModel):
         """An hjvision pipeline: steps run in order, exchanging named artifacts."""
@@ -209,7 +230,6 @@ def build_config_model(registry: Registry | None = None) -> type[BaseModel]:
             "Which arrays are saved, in which precision, and bounds on the recording."))
         steps: list[step_union] = Field(min_length=1, description="The steps, in order.")
 
-    registry.config_model = PipelineConfig
     return PipelineConfig
 
 
@@ -235,7 +255,7 @@ def validate_params(cls: type, data: dict[str, Any], where: str | None = None):
 def validate_config(data: dict[str, Any], registry: Registry | None = None,
                     source: str | None = None) -> BaseModel:
     """Validate a config dict; every problem is listed in the InputError raised."""
-    model = build_config_model(registry)
+    model = build_config_model(registry, _step_names(data, registry or get_registry()))
     try:
         return model.model_validate(data)
     except ValidationError as exc:
@@ -243,6 +263,20 @@ def validate_config(data: dict[str, Any], registry: Registry | None = None,
         count = exc.error_count()
         raise InputError(f"{head}{count} problem{'s' if count > 1 else ''} in the config\n"
                          + format_validation_error(exc, data, registry=registry)) from None
+
+
+def _step_names(data: Any, registry: Registry) -> set[str] | None:
+    """The step names ``data`` uses, or None (the model of every step) unless each step
+    is a mapping naming a registered step: a missing or unknown name is then reported,
+    with the nearest names, against the list of all of them."""
+    steps = data.get("steps") if isinstance(data, dict) else None
+    if not isinstance(steps, list) or not steps:
+        return None
+    known = registry.entries.get("step", {})
+    names = {step.get("use") if isinstance(step, dict) else None for step in steps}
+    if not all(isinstance(name, str) and name in known for name in names):
+        return None
+    return names
 
 
 def format_validation_error(exc: ValidationError, data: Any, prefix: str | None = None,

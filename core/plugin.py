@@ -28,7 +28,8 @@ from hjvision.errors import InputError
 class Params(BaseModel):
     """Base of every ``Params`` model: unknown keys are errors, values are re-validated."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False,
+                              defer_build=True)
 
 
 class PluginSpec(BaseModel):

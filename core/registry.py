@@ -80,8 +80,10 @@ class Registry:
         self.tracebacks: dict[str, str] = {}
         self._provider: dict[str, tuple[str, str]] = {}
         # The pipeline config model of these plugins, built by hjvision.config on first
-        # use and dropped whenever a plugin is registered.
+        # use and dropped whenever a plugin is registered; ``config_models`` holds the
+        # models restricted to some step names (by their frozenset), dropped with it.
         self.config_model: type | None = None
+        self.config_models: dict[frozenset[str], type] = {}
         self._load_builtins()
         if autoload:
             self._load_entry_points()
@@ -147,6 +149,7 @@ class Registry:
                           f"{_first_line(exc)}", exc)
             return
         self.config_model = None
+        self.config_models = {}
         for kind in self.kinds.values():
             for impl in getattr(self.pm.hook, kind.hook).get_hookimpls():
                 if impl.plugin_name == name:
