@@ -10,6 +10,7 @@ Before any of that, a config file is read and checked to be plain data by
 
 from __future__ import annotations
 
+import math
 import types
 import typing
 from collections.abc import Iterable
@@ -24,6 +25,7 @@ from pydantic import (
     create_model,
     model_validator,
 )
+from pydantic.json_schema import GenerateJsonSchema
 
 from hjvision.config_files import (  # noqa: F401 - re-exported: the config API in one place
     apply_overrides,
@@ -233,9 +235,32 @@ def _pipeline_model(registry: Registry, steps: list[str] | None) -> type[BaseMod
     return PipelineConfig
 
 
+class _JsonSchema(GenerateJsonSchema):
+    """pydantic's generator, with the defaults of plain JSON types taken as they are.
+
+    pydantic serializes every default through a new TypeAdapter of its type (about a
+    third of the time of the schema); for bool, int, finite float, str and None, and
+    lists and tuples of them, that gives the value itself (a tuple as a list).
+    """
+
+    def encode_default(self, dft: Any) -> Any:
+        if _plain(dft):
+            return list(dft) if isinstance(dft, tuple) else dft
+        return super().encode_default(dft)
+
+
+def _plain(value: Any) -> bool:
+    # not NaN nor infinity: pydantic writes them as null
+    def scalar(v: Any) -> bool:
+        return v is None or type(v) in (bool, int, str) or (type(v) is float
+                                                             and math.isfinite(v))
+
+    return scalar(value) or (type(value) in (list, tuple) and all(map(scalar, value)))
+
+
 def json_schema(registry: Registry | None = None) -> dict[str, Any]:
     """JSON Schema of the pipeline format (draft 2020-12)."""
-    schema = build_config_model(registry).model_json_schema()
+    schema = build_config_model(registry).model_json_schema(schema_generator=_JsonSchema)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     return schema
 

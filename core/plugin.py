@@ -35,7 +35,7 @@ class Params(BaseModel):
 class PluginSpec(BaseModel):
     """A reference to a plugin as written in a config: ``{use: name, **params}``."""
 
-    model_config = ConfigDict(extra="allow")
+    model_config = ConfigDict(extra="allow", defer_build=True)
 
     use: str = Field(description="Registered name of the plugin to use.")
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import importlib
-import importlib.metadata as md
 import os
 import re
 import traceback
@@ -93,7 +92,10 @@ class Registry:
     # ----------------------------------------------------------------- loading
 
     def _load_builtins(self) -> None:
-        version = _dist_version(DIST)
+        # The built-ins are hjvision itself: its version, without reading the installed
+        # metadata (importlib.metadata is imported only for third-party entry points).
+        from hjvision import __version__ as version
+
         for plugin_name, package in builtin_packages(tuple(self.kinds.values())).items():
             self._register_loaded(plugin_name, lambda m=package: importlib.import_module(m),
                                   DIST, version)
@@ -105,6 +107,8 @@ class Registry:
 
     def _load_entry_points(self) -> None:
         seen: dict[str, str] = {}
+        import importlib.metadata as md
+
         disabled = disabled_plugins()
         for ep in sorted(md.entry_points(group=GROUP), key=lambda e: e.name):
             dist = ep.dist.name if ep.dist is not None else "unknown"
@@ -327,15 +331,6 @@ def disabled_plugins() -> set[str]:
 
 def _canonical(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name).lower()
-
-
-def _dist_version(dist: str) -> str:
-    try:
-        return md.version(dist)
-    except md.PackageNotFoundError:
-        from hjvision import __version__
-
-        return __version__
 
 
 _default: Registry | None = None

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pydantic import TypeAdapter
+from pydantic import ConfigDict, TypeAdapter
 
 from hjvision.errors import InputError
 from hjvision.grid import Grid
@@ -69,7 +69,7 @@ def load_mask_file(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     return np.asarray(data) != 0
 
 
-_SHAPES = TypeAdapter(list[Shape])
+_SHAPES = TypeAdapter(list[Shape], config=ConfigDict(defer_build=True))
 
 
 def parse_shapes(front) -> list:

@@ -17,7 +17,7 @@ from hjvision.grid import Grid
 
 
 class _Shape(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", defer_build=True)
 
     center: tuple[float, float] = Field((0.0, 0.0), description="Centre (x, y), physical.")
     angle: float = Field(0.0, description="Rotation in degrees, counter-clockwise.")
