@@ -8,7 +8,8 @@ table gives it, its ratio to the floor and the time above the floor. The target 
 recorded: which heavy packages each command imports (find where their time goes with
 ``python -X importtime -c "from hjvision.cli import main; main(['plugins'])" 2>&1 |
 sort -t'|' -k2 -n | tail -40``). What is left once none is imported: numpy, pydantic
-(building the Params models of every plugin) and the plugin modules themselves.
+and the plugin modules themselves (their Params models build on first use); validate
+builds the config model of the steps the config names, schema that of every step.
 
 Bytecode: timed as installed, with the compiled modules cached (a wheel install
 compiles them, a source checkout on its first run). The commands write and read it

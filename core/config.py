@@ -156,7 +156,8 @@ def _none_registered(what: str):
 class RecordingOptions(BaseModel):
     """Bounds on the size of run.rrd (applied by :class:`hjvision.recording.RunRecording`)."""
 
-    model_config = ConfigDict(extra="forbid")
+    # built with the pipeline model that holds it, not when this module is imported
+    model_config = ConfigDict(extra="forbid", defer_build=True)
 
     every: int = Field(1, ge=1, le=1_000_000, description=(
         "Keep images, fronts and tensors logged on the 'iteration' timeline only every "
@@ -171,7 +172,7 @@ class RecordingOptions(BaseModel):
 class OutputOptions(BaseModel):
     """What a run saves into its output folder (the ``outputs:`` section)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", defer_build=True)
 
     arrays: Literal["default", "all", "none"] | list[str] = Field("default", description=(
         "Which array artifacts are saved as <name>.npy: 'default' (all but what a step "

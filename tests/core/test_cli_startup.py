@@ -64,3 +64,34 @@ def test_a_kernel_compiles_on_first_call_with_numba_imported_then():
     assert (before, after, shape, row_sum) == (False, True, [20, 20], 0.0)
     # the graph Laplacian of a 4 x 5 grid: 2 at the corners, 3 on the edges, 4 inside
     assert sorted(diagonal) == [2.0] * 4 + [3.0] * 10 + [4.0] * 6
+
+
+def test_listing_plugins_builds_no_model_and_reads_no_package_metadata():
+    # Params models build their schema on first use (defer_build): listing the plugins
+    # builds none of them, so neither pydantic's plugin loader nor importlib.metadata
+    # (the scan of every installed distribution) runs.
+    modules, output = _modules("plugins")
+    assert "importlib.metadata" not in modules
+    assert "pydantic.plugin._loader" not in modules
+    assert "segment" in output
+
+
+def test_a_config_is_validated_against_the_model_of_its_steps_with_the_same_result():
+    from hjvision.config import build_config_model, load_config_file, validate_config
+    from hjvision.errors import InputError
+    from hjvision.registry import Registry
+
+    registry = Registry(autoload=False)
+    data = load_config_file(CONFIG)
+    full = build_config_model(registry).model_validate(data).model_dump(mode="json")
+    assert validate_config(data, registry).model_dump(mode="json") == full
+    names = {step["use"] for step in data["steps"]}
+    assert set(registry.config_models) == {frozenset(names)}
+    # an unknown step name: validated against every step, nearest names and all listed
+    data["steps"][1]["use"] = "photometric_stero"
+    with pytest.raises(InputError) as err:
+        validate_config(data, registry)
+    message = str(err.value)
+    assert "steps[1].use: unknown name 'photometric_stero'; did you mean " \
+           "'photometric_stereo'?" in message
+    assert all(name in message for name in registry.names("step"))
