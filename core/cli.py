@@ -142,6 +142,11 @@ def main(argv: list[str] | None = None, *, console: bool = False) -> int:
         return EXIT_OK
     except KeyboardInterrupt as exc:
         signum = getattr(exc, "signum", signal.SIGINT)
+        published = vars(args).get("published")
+        if published is not None:  # stopped after its run was put in place
+            print(f"interrupted ({signal.Signals(signum).name}) after the run was written "
+                  f"to {published}/: it is complete", file=sys.stderr)
+            return EXIT_OK
         print(f"interrupted ({signal.Signals(signum).name}): nothing was written",
               file=sys.stderr)
         return 128 + int(signum)
@@ -272,7 +277,8 @@ def _run(config, args) -> int:
     result = run_pipeline(config, output=args.output, record=not args.no_record,
                           spawn=args.spawn, connect=args.connect, force=args.force,
                           overrides=args.set,
-                          memory_limit=parse_size(limit) if limit else None)
+                          memory_limit=parse_size(limit) if limit else None,
+                          on_published=lambda out: setattr(args, "published", out))
     _ignore_signals()  # the run is in place: an interrupt now must not report "nothing"
     _print_summary(result)
     return EXIT_OK

@@ -18,6 +18,7 @@ import re
 import shutil
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -232,13 +233,16 @@ def run_pipeline(config: dict | str | Path, *, output: str | Path | None = None,
                  force: bool = False, overrides: list[str] = (),
                  registry: Registry | None = None, write: bool = True,
                  show_progress: bool | None = None,
-                 memory_limit: int | None = None) -> RunResult:
+                 memory_limit: int | None = None,
+                 on_published: Callable[[Path], None] | None = None) -> RunResult:
     """Run a pipeline and write its files into the output folder.
 
     ``write=False`` runs in memory (no folder, no recording unless spawn/connect).
     Only an empty folder or one holding a run of hjvision is replaced (the latter with
     ``force``); see :mod:`hjvision.rundir`. ``memory_limit`` (bytes; default
     :func:`default_memory_limit`) refuses a run whose steps estimate more.
+    ``on_published(out)`` is called once the run is in place, before anything else can
+    interrupt: a caller stopped after it knows the run is complete.
     """
     registry = registry or get_registry()
     prepared = prepare(config, overrides=overrides, registry=registry)
@@ -265,6 +269,8 @@ def run_pipeline(config: dict | str | Path, *, output: str | Path | None = None,
             with rundir.signals_deferred():
                 rundir.write_marker(staging, config_hash(prepared.config))
                 rundir.publish(staging, out)
+                if on_published is not None:
+                    on_published(out)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise

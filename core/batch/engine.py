@@ -215,14 +215,17 @@ def local_cluster(workers: int):
     themselves. Without the ``MALLOC_TRIM_THRESHOLD_`` Dask's nannies set by default
     (65536): with it set, glibc stops adapting its mmap threshold, so every array of
     128 KiB or more is mapped afresh and page-faulted on each allocation; the 128^2
-    points of benchmarks/bench_batch.py ran 15-25 % slower on a worker for it.
+    points of benchmarks/bench_batch.py ran 15-25 % slower on a worker for it. Dask's
+    own logs are silenced below CRITICAL: a worker losing its scheduler while the cluster
+    closes logs an error with a traceback, and the points' errors are reported by the
+    sweep itself.
     """
     import dask
     from distributed import LocalCluster
 
     with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                            dashboard_address=None, silence_logs=logging.ERROR)
+                            dashboard_address=None, silence_logs=logging.CRITICAL)
 
 
 def _ignore_interrupt():

@@ -4,6 +4,7 @@ folder keeps the previous run byte for byte, and no staging survives the next ru
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import random
 import signal
@@ -29,6 +30,17 @@ def folder_hash(folder: Path) -> str:
         if path.is_file():
             digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+def assert_complete_run(folder: Path) -> None:
+    """A finished run of ours: its marker, a readable metrics.json and every array it
+    lists."""
+    from hjvision import rundir
+
+    assert rundir.is_run(folder)
+    saved = json.loads((folder / "metrics.json").read_text())
+    for name in saved["artifacts"]:
+        assert (folder / name).is_file() or (folder / f"{name}.npy").is_file(), name
 
 
 def leftovers(root: Path) -> list[str]:
@@ -66,6 +78,12 @@ def test_signals_leave_the_previous_run(tmp_path):
         if signum != signal.SIGKILL:
             assert run.returncode == 128 + signum, err
             assert leftovers(tmp_path) == []
+        elif folder_hash(out) != before:
+            # killed after its run was put in place (nothing can tell a SIGKILL apart):
+            # then the folder is that whole run, never a part of one
+            assert_complete_run(out)
+            COUNTS[("signals", "SIGKILL after the run was in place")] += 1
+            before = folder_hash(out)
         assert folder_hash(out) == before
         again = run_cli("run", str(config), "-o", str(out), *small)  # refused, cleans up
         assert again.returncode == 2 and "already holds a run" in again.stderr

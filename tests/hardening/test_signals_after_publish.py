@@ -28,6 +28,15 @@ CHILD = textwrap.dedent("""
             publish(staging, out)
             os.kill(os.getpid(), signum)
         rundir.publish = publish_then_signal
+    elif when == "unlock":  # the run in place, the lock on the output being released
+        import contextlib
+        lock = rundir.output_lock
+        @contextlib.contextmanager
+        def lock_then_signal(out):
+            with lock(out):
+                yield
+            os.kill(os.getpid(), signum)
+        rundir.output_lock = lock_then_signal
     else:  # while the interpreter shuts down, after the command returned
         atexit.register(os.kill, os.getpid(), signum)
     sys.argv = ["hjvision", *sys.argv[3:]]
@@ -36,7 +45,7 @@ CHILD = textwrap.dedent("""
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-@pytest.mark.parametrize("when", ["publish", "exit"])
+@pytest.mark.parametrize("when", ["publish", "unlock", "exit"])
 def test_a_signal_after_the_run_is_in_place_exits_0_with_the_new_run(tmp_path, signum,
                                                                      when):
     config = write_config(tmp_path / "c.yaml", [evolve_step()])
@@ -50,6 +59,8 @@ def test_a_signal_after_the_run_is_in_place_exits_0_with_the_new_run(tmp_path, s
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml", "out"]  # no staging
     if when == "publish":
         assert "came while the finished run was put in place" in run.stderr
+    if when == "unlock":
+        assert "after the run was written" in run.stderr and "it is complete" in run.stderr
 
 
 def test_signals_deferred_holds_a_signal_back_and_drops_it_with_a_warning():
