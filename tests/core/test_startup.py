@@ -1,5 +1,9 @@
 """Start-up: what the quick commands import (their times are measured by
-benchmarks/bench_cli.py, not asserted here)."""
+benchmarks/bench_cli.py, not asserted here).
+
+What keeps them short is asserted: the plugin classes are defined without the libraries
+that only a run calls into (numba dispatchers are created on the first call, scipy
+modules imported on the first attribute use, pydantic models built on first use)."""
 
 from __future__ import annotations
 
@@ -16,11 +20,13 @@ CONFIG = ROOT / "examples" / "photometric_stereo_vase.yaml"
 # Imported on first use only: the viewer SDK, the progress display, the image and
 # distributed-computing libraries.
 NEVER = {"rerun", "rich", "skimage", "dask", "distributed", "cv2"}
+HEAVY = ("numba", "llvmlite", "rerun", "scipy.ndimage", "scipy.sparse", "scipy.fft",
+         "scipy.optimize", "scipy.linalg")
 
 pytestmark = pytest.mark.slow
 
 
-def _imported(*argv: str) -> set[str]:
+def _modules(*argv: str) -> tuple[set[str], str]:
     code = ("import json, sys\n"
             "from hjvision.cli import main\n"
             "try:\n"
@@ -31,8 +37,14 @@ def _imported(*argv: str) -> set[str]:
     env = {**os.environ, "HJVISION_DISABLE_PLUGIN_AUTOLOAD": "1", "CI": "1"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, cwd=ROOT, timeout=300)
-    modules = json.loads(proc.stderr.rsplit("MODULES ", 1)[1])
-    return {m.split(".")[0] for m in modules} | set(modules)
+    head, _, tail = proc.stderr.rpartition("MODULES ")
+    return set(json.loads(tail)), proc.stdout + head
+
+
+def _imported(*argv: str) -> set[str]:
+    """The modules the command imported and their top-level packages."""
+    modules, _ = _modules(*argv)
+    return {m.split(".")[0] for m in modules} | modules
 
 
 def test_help_imports_neither_numpy_nor_pydantic():
@@ -44,3 +56,61 @@ def test_help_imports_neither_numpy_nor_pydantic():
                                   ("validate", str(CONFIG)), ("plugins", "show", "segment")])
 def test_quick_commands_import_no_viewer_no_display_no_image_library(argv):
     assert not _imported(*argv) & NEVER
+
+
+@pytest.mark.parametrize("argv", [("plugins",), ("validate", str(CONFIG)), ("schema",)])
+def test_quick_commands_import_neither_numba_nor_scipy_nor_rerun(argv):
+    modules, output = _modules(*argv)
+    assert not {m for m in modules if m in HEAVY or m.split(".")[0] in HEAVY}
+    # and the command did its work: every kind of plugin was registered
+    if argv == ("plugins",):
+        assert {"sfs", "differential_ps", "segment", "poisson", "fast_sweeping"} \
+            <= {line.split()[1] for line in output.splitlines()[1:] if line.split()}
+
+
+def test_a_kernel_compiles_on_first_call_with_numba_imported_then():
+    code = ("import json, sys\n"
+            "from hjvision.plugins.schemes.integration import poisson\n"
+            "before = 'numba' in sys.modules\n"
+            "import numpy as np\n"
+            "a, _ = poisson.mask_laplacian(np.ones((4, 5), dtype=bool))\n"
+            "print(json.dumps([before, 'numba' in sys.modules, list(a.shape),\n"
+            "                  a.diagonal().tolist(), float(abs(a.sum(axis=1)).max())]))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    before, after, shape, diagonal, row_sum = json.loads(proc.stdout)
+    assert (before, after, shape, row_sum) == (False, True, [20, 20], 0.0)
+    # the graph Laplacian of a 4 x 5 grid: 2 at the corners, 3 on the edges, 4 inside
+    assert sorted(diagonal) == [2.0] * 4 + [3.0] * 10 + [4.0] * 6
+
+
+def test_listing_plugins_builds_no_model_and_reads_no_package_metadata():
+    # Params models build their schema on first use (defer_build): listing the plugins
+    # builds none of them, so neither pydantic's plugin loader nor importlib.metadata
+    # (the scan of every installed distribution) runs.
+    modules, output = _modules("plugins")
+    assert "importlib.metadata" not in modules
+    assert "pydantic.plugin._loader" not in modules
+    assert "segment" in output
+
+
+def test_a_config_is_validated_against_the_model_of_its_steps_with_the_same_result():
+    from hjvision.config import build_config_model, load_config_file, validate_config
+    from hjvision.errors import InputError
+    from hjvision.registry import Registry
+
+    registry = Registry(autoload=False)
+    data = load_config_file(CONFIG)
+    full = build_config_model(registry).model_validate(data).model_dump(mode="json")
+    assert validate_config(data, registry).model_dump(mode="json") == full
+    names = {step["use"] for step in data["steps"]}
+    assert set(registry.config_models) == {frozenset(names)}
+    # an unknown step name: validated against every step, nearest names and all listed
+    data["steps"][1]["use"] = "photometric_stero"
+    with pytest.raises(InputError) as err:
+        validate_config(data, registry)
+    message = str(err.value)
+    assert "steps[1].use: unknown name 'photometric_stero'; did you mean " \
+           "'photometric_stereo'?" in message
+    assert all(name in message for name in registry.names("step"))
