@@ -185,8 +185,9 @@ def _install_signals():
 
 
 def _ignore_signals() -> None:
-    """INT and TERM ignored: what is left to do cannot be undone by stopping (a run in
-    place, its summary), so stopping now would only make the exit code lie."""
+    """INT and TERM ignored: once the command has returned, what is left (Python
+    shutting down) cannot be undone by stopping, so a signal would only make the exit
+    code lie."""
     import threading
 
     if threading.current_thread() is threading.main_thread():
@@ -279,7 +280,6 @@ def _run(config, args) -> int:
                           overrides=args.set,
                           memory_limit=parse_size(limit) if limit else None,
                           on_published=lambda out: setattr(args, "published", out))
-    _ignore_signals()  # the run is in place: an interrupt now must not report "nothing"
     _print_summary(result)
     return EXIT_OK
 
