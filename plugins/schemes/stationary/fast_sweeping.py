@@ -200,18 +200,14 @@ class FastSweeping(StationarySolver):
 
     def _solve_perspective(self, problem, callback):
         # log-depth v from its upper bound down (perspective.py); fixed nodes keep data
+        from hjvision.plugins.schemes.stationary.perspective import log_depth_start
+
         if self.params.update == "godunov":
             raise InputError("the Godunov update solves the eikonal only",
                              hint="use update: lax_friedrichs (or auto) for a perspective "
                                   "camera")
         grid, eq = problem.grid, problem.equation
-        vmax = np.ascontiguousarray(eq.upper_bound())
-        v = np.where(problem.mask, vmax, np.inf)
-        v[problem.fixed] = problem.values[problem.fixed]
-        free = np.ascontiguousarray(problem.free)
-        domain = np.ascontiguousarray(problem.mask)
-        c = eq.coefficients()
-        table = np.ascontiguousarray(eq.table())
+        v, vmax, free, domain, c, table = log_depth_start(problem)
         ax, ay = eq.bounds()
         kernel = specialize(_lf_perspective_cycle, E=eq.e_kernel())
 

@@ -198,6 +198,18 @@ class ModelPerspective(LambertPerspective):
         return self._g(np.arccos(cos)) * self.q**2 * np.exp(-2.0 * np.asarray(v)) - self.image
 
 
+def log_depth_start(problem):
+    """``(v, vmax, free, domain, c, table)`` of a perspective solve: the log-depth at its
+    upper bound on the mask (+inf outside, never read), the data on fixed nodes, and the
+    contiguous arrays the kernels take."""
+    eq = problem.equation
+    vmax = np.ascontiguousarray(eq.upper_bound())
+    v = np.where(problem.mask, vmax, np.inf)
+    v[problem.fixed] = problem.values[problem.fixed]
+    return (v, vmax, np.ascontiguousarray(problem.free), np.ascontiguousarray(problem.mask),
+            eq.coefficients(), np.ascontiguousarray(eq.table()))
+
+
 def sl_perspective_cycle(v, c, table, free, domain, vmax, controls, dx, dy, focal, last,
                          active, nd, nr, local):
     """Four Gauss-Seidel sweeps of the semi-Lagrangian update (module doc); the sup-norm

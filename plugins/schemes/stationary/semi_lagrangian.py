@@ -265,16 +265,13 @@ class SemiLagrangian(StationarySolver):
 
     def _solve_perspective(self, problem, callback):
         # log-depth v from its upper bound down (perspective.py); fixed nodes keep data
-        from hjvision.plugins.schemes.stationary.perspective import sl_perspective_cycle
+        from hjvision.plugins.schemes.stationary.perspective import (
+            log_depth_start,
+            sl_perspective_cycle,
+        )
 
         grid, eq = problem.grid, problem.equation
-        vmax = np.ascontiguousarray(eq.upper_bound())
-        v = np.where(problem.mask, vmax, np.inf)
-        v[problem.fixed] = problem.values[problem.fixed]
-        free = np.ascontiguousarray(problem.free)
-        domain = np.ascontiguousarray(problem.mask)
-        c = eq.coefficients()
-        table = np.ascontiguousarray(eq.table())
+        v, vmax, free, domain, c, table = log_depth_start(problem)
         controls = np.ascontiguousarray(self.controls("disc"))
         kernel = specialize(sl_perspective_cycle, E=eq.e_kernel())
         last = np.full(grid.shape, -1, np.int64)
